@@ -1,0 +1,1 @@
+"""Zenoh <-> MAVLink gateway (velocity setpoints out, telemetry back onto Zenoh)."""

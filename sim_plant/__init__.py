@@ -1,0 +1,1 @@
+"""Bundled plant simulator with the paper's uncertain dynamics."""

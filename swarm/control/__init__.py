@@ -1,0 +1,1 @@
+"""Control mathematics: pure numpy/piqp, no I/O and no clocks."""

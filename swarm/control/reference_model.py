@@ -1,0 +1,71 @@
+"""Graph reference model z' = A_m z + B u_bar + B_r r + l (x - z), held over one control period."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """Reference model of one agent with u_bar = Theta (sum_j (z_j - z_i) - Delta).
+
+    Over a control period T the inputs are held and the linear part A_z = A_m - l I is
+    integrated exactly: z_{k+1} = Phi z_k + Psi w_k with w = B u_bar + B_r r + l x,
+    Phi = exp(A_z T), Psi = int_0^T exp(A_z s) ds.
+
+    Attributes
+    ----------
+    a_m : ndarray, shape (n, n)
+    b : ndarray, shape (n, m)
+    theta : ndarray, shape (m, n)
+        Coupling gain Theta.
+    b_r : ndarray, shape (n, n)
+        Reference-command matrix (zero for the paper law).
+    feedback : float
+        Closed-loop reference gain l (1/s); 0 is the paper's open-loop model.
+    period : float
+        Control period T (s).
+    """
+
+    a_m: np.ndarray
+    b: np.ndarray
+    theta: np.ndarray
+    b_r: np.ndarray
+    feedback: float
+    period: float
+    phi: np.ndarray = field(init=False, repr=False)
+    psi: np.ndarray = field(init=False, repr=False)
+    b_theta: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n = self.a_m.shape[0]
+        a_z = self.a_m - self.feedback * np.eye(n)
+        aug = np.zeros((2 * n, 2 * n))
+        aug[:n, :n] = a_z
+        aug[:n, n:] = np.eye(n)
+        ex = expm(aug * self.period)
+        object.__setattr__(self, "phi", ex[:n, :n])
+        object.__setattr__(self, "psi", ex[:n, n:])
+        object.__setattr__(self, "b_theta", self.b @ self.theta)
+
+    def drift_without_delta(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
+        """z' at Delta = 0 (n,): A_m z + B Theta coupling + B_r r + l (x - z); z' = this - B Theta Delta."""
+        return self.a_m @ z + self.b_theta @ coupling + self.b_r @ r + self.feedback * (x - z)
+
+    def step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """z after one period with every input held (n,).
+
+        Parameters
+        ----------
+        z, x, r : ndarray, shape (n,)
+            Reference state, plant state and reference command (m).
+        coupling : ndarray, shape (n,)
+            sum_j (z_j - z_i) over the neighbours whose data is in use (m).
+        delta : ndarray, shape (n,)
+            Reference input Delta (m).
+        """
+        w = self.b_theta @ (coupling - delta) + self.b_r @ r + self.feedback * x
+        return self.phi @ z + self.psi @ w

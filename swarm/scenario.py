@@ -1,0 +1,370 @@
+"""Scenario files (TOML): schema, validation at load, and ``--set`` overrides.
+
+Every error names the key (dotted path, array elements as ``[k]``) and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from swarm.control.regressors import Omega
+from swarm.obstacles import build_barriers
+from swarm.overrides import OverrideError, apply_override
+
+Matrix = Union[float, list[list[float]]]
+Vector = list[float]
+
+
+class ScenarioError(ValueError):
+    """The scenario cannot be loaded; the message lists every problem with its key."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PlantParams(_Strict):
+    """Per-agent overrides of the true plant (heterogeneous swarms)."""
+
+    A: Matrix | None = None
+    Lambda: Matrix | None = None
+    Xi: Matrix | None = None
+
+
+class AgentSpec(_Strict):
+    id: int = Field(ge=1)
+    x0: Vector
+    target: Vector
+    plant: PlantParams | None = None
+
+
+class GraphSpec(_Strict):
+    edges: list[tuple[int, int]]
+
+
+class OmegaSpec(_Strict):
+    kind: Literal["sign_trig", "constant", "none"] = "sign_trig"
+    frequency: float = 5.0
+
+    def build(self) -> Omega:
+        return Omega(self.kind, self.frequency)
+
+
+class PlantSpec(_Strict):
+    A: Matrix
+    B: Matrix
+    Lambda: Matrix
+    Xi: Matrix = 0.0
+    omega: OmegaSpec = OmegaSpec()
+
+
+class EstimateSpec(_Strict):
+    A: Matrix
+    Lambda: Matrix
+    Xi: Matrix = 0.0
+
+
+class ReferenceSpec(_Strict):
+    A_m: Matrix
+    Q0: Matrix
+    Q: Matrix
+    c: float | Literal["1/lambda2"] = "1/lambda2"
+    feedback: float = Field(0.0, ge=0.0)
+
+
+class AdaptationSpec(_Strict):
+    enabled: bool = True
+    Gamma1: Matrix
+    Gamma2: Matrix
+    Gamma3: Matrix
+    Gamma4: Matrix | None = None
+
+
+class ScheduleUpsilon(_Strict):
+    mode: Literal["schedule"]
+    before: float = Field(ge=0.0)
+    after: float = Field(ge=0.0)
+    T_hat: float = Field(ge=0.0)
+
+
+class EtaBarUpsilon(_Strict):
+    mode: Literal["eta_bar"]
+    T_hat: float = Field(ge=0.0)
+    eps_e: float = Field(ge=0.0)
+    eps_u: float = Field(ge=0.0)
+    C_theta: float = Field(ge=0.0)
+    C_Lambda: float = Field(ge=0.0)
+    A_bar: Matrix
+    E: float | None = Field(None, ge=0.0)
+    C_e: float | None = Field(None, ge=0.0)
+
+    @model_validator(mode="after")
+    def _one_error_bound(self) -> EtaBarUpsilon:
+        if (self.E is None) == (self.C_e is None):
+            raise ValueError("give exactly one of E (the error bound) or C_e (to compute E by Corollary 1)")
+        return self
+
+
+class FilterSpec(_Strict):
+    enabled: bool = True
+    alpha0: float = Field(gt=0.0)
+    upsilon: Annotated[Union[ScheduleUpsilon, EtaBarUpsilon], Field(discriminator="mode")]
+    tube: float = Field(0.0, ge=0.0)
+
+
+class CircleSpec(_Strict):
+    shape: Literal["circle"]
+    center: Vector
+    radius: float = Field(gt=0.0)
+    form: Literal["squared", "distance"] = "squared"
+
+
+class HalfPlaneSpec(_Strict):
+    shape: Literal["halfplane"]
+    normal: Vector
+    offset: float
+
+
+class EllipseSpec(_Strict):
+    shape: Literal["ellipse"]
+    center: Vector
+    semi_axes: Vector
+    angle_deg: float = 0.0
+
+
+ObstacleSpec = Annotated[Union[CircleSpec, HalfPlaneSpec, EllipseSpec], Field(discriminator="shape")]
+
+
+class SimulationSpec(_Strict):
+    dt: float = Field(0.001, gt=0.0, le=0.001)
+    duration: float = Field(gt=0.0)
+    control_rate: float | None = Field(None, gt=0.0)
+
+
+class ControllerSpec(_Strict):
+    law: Literal["paper", "default"] = "default"
+
+
+class Scenario(_Strict):
+    """A validated scenario; matrices are available as numpy arrays through the helpers."""
+
+    name: str
+    description: str = ""
+    agents: list[AgentSpec] = Field(min_length=1)
+    graph: GraphSpec
+    plant: PlantSpec
+    estimate: EstimateSpec
+    reference: ReferenceSpec
+    adaptation: AdaptationSpec
+    filter: FilterSpec
+    obstacles: list[ObstacleSpec] = []
+    simulation: SimulationSpec
+    controller: ControllerSpec = ControllerSpec()
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return len(self.agents[0].x0)
+
+    @property
+    def m(self) -> int:
+        """Input dimension (columns of B)."""
+        b = np.asarray(self.plant.B, dtype=float)
+        return self.n if b.ndim == 0 else b.shape[1]
+
+    @property
+    def p(self) -> int:
+        """Length of omega."""
+        return self.plant.omega.build().dim(self.n)
+
+    @property
+    def control_period(self) -> float:
+        """Controller period T (s): 1/control_rate, or dt when unset."""
+        rate = self.simulation.control_rate
+        return self.simulation.dt if rate is None else 1.0 / rate
+
+    def matrix(self, value: Matrix, rows: int, cols: int) -> np.ndarray:
+        """A scalar becomes value * I (rows x cols); a nested list is taken as is."""
+        arr = np.asarray(value, dtype=float)
+        return float(arr) * np.eye(rows, cols) if arr.ndim == 0 else arr
+
+    @model_validator(mode="after")
+    def _cross_check(self) -> Scenario:
+        problems = _cross_problems(self)
+        if problems:
+            raise ValueError("\n".join(problems))
+        return self
+
+
+def _shape_problem(key: str, value: Any, rows: int, cols: int, what: str) -> str | None:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return None if rows == cols else f"{key}: a scalar means value * I, but {what} must be {rows} x {cols}"
+    if arr.shape != (rows, cols):
+        return f"{key}: expected shape ({rows}, {cols}) ({what}), got {arr.shape}"
+    if not np.all(np.isfinite(arr)):
+        return f"{key}: every entry must be finite"
+    return None
+
+
+def _cross_problems(s: Scenario) -> list[str]:
+    """Checks that span several keys: dimensions, ids, edges, rates, initial safety."""
+    out: list[str] = []
+    n = s.n
+    ids = [a.id for a in s.agents]
+    if len(set(ids)) != len(ids):
+        out.append(f"agents: ids must be unique, got {ids}")
+    for k, a in enumerate(s.agents):
+        for key in ("x0", "target"):
+            vec = getattr(a, key)
+            if len(vec) != n:
+                out.append(f"agents[{k}].{key}: expected {n} values (n from agents[0].x0), got {len(vec)}")
+            elif not all(math.isfinite(v) for v in vec):
+                out.append(f"agents[{k}].{key}: every value must be finite")
+    for k, (i, j) in enumerate(s.graph.edges):
+        if i not in ids or j not in ids:
+            out.append(f"graph.edges[{k}]: ({i}, {j}) names an agent id that is not in agents")
+        if i == j:
+            out.append(f"graph.edges[{k}]: ({i}, {j}) is a self-loop")
+    b = np.asarray(s.plant.B, dtype=float)
+    m = n if b.ndim == 0 else (b.shape[1] if b.ndim == 2 else -1)
+    if m < 1:
+        out.append(f"plant.B: expected an n x m matrix (n = {n}), got shape {b.shape}")
+        return out
+    p = s.p
+    checks = [
+        ("plant.A", s.plant.A, n, n, "n x n"),
+        ("plant.B", s.plant.B, n, m, "n x m"),
+        ("plant.Lambda", s.plant.Lambda, m, m, "m x m"),
+        ("plant.Xi", s.plant.Xi, m, p, "m x p"),
+        ("estimate.A", s.estimate.A, n, n, "n x n"),
+        ("estimate.Lambda", s.estimate.Lambda, m, m, "m x m"),
+        ("estimate.Xi", s.estimate.Xi, m, p, "m x p"),
+        ("reference.A_m", s.reference.A_m, n, n, "n x n"),
+        ("reference.Q0", s.reference.Q0, n, n, "n x n"),
+        ("reference.Q", s.reference.Q, n, n, "n x n"),
+        ("adaptation.Gamma1", s.adaptation.Gamma1, m, m, "m x m"),
+        ("adaptation.Gamma2", s.adaptation.Gamma2, m, m, "m x m"),
+        ("adaptation.Gamma3", s.adaptation.Gamma3, m, m, "m x m"),
+    ]
+    if s.adaptation.Gamma4 is not None:
+        checks.append(("adaptation.Gamma4", s.adaptation.Gamma4, m, m, "m x m"))
+    elif s.controller.law == "default":
+        out.append("adaptation.Gamma4: required by controller.law = 'default' (gain of the reference-command block)")
+    if isinstance(s.filter.upsilon, EtaBarUpsilon):
+        checks.append(("filter.upsilon.A_bar", s.filter.upsilon.A_bar, n, n, "n x n"))
+    for k, a in enumerate(s.agents):
+        if a.plant is not None:
+            for key, val, r, c, what in (("A", a.plant.A, n, n, "n x n"), ("Lambda", a.plant.Lambda, m, m, "m x m"),
+                                         ("Xi", a.plant.Xi, m, p, "m x p")):
+                if val is not None:
+                    checks.append((f"agents[{k}].plant.{key}", val, r, c, what))
+    for key, val, r, c, what in checks:
+        problem = _shape_problem(key, val, r, c, what)
+        if problem:
+            out.append(problem)
+    if out:
+        return out
+    for key, val in [("plant.Lambda", s.plant.Lambda), ("estimate.Lambda", s.estimate.Lambda)] + [
+        (f"agents[{k}].plant.Lambda", a.plant.Lambda) for k, a in enumerate(s.agents) if a.plant and a.plant.Lambda is not None
+    ]:
+        lam = s.matrix(val, m, m)
+        if np.any(lam - np.diag(np.diag(lam))) or np.any(np.diag(lam) == 0):
+            out.append(f"{key}: must be diagonal with non-zero entries (Assumption 1)")
+    for key, val in (("reference.Q0", s.reference.Q0), ("reference.Q", s.reference.Q)) + tuple(
+        (f"adaptation.Gamma{k}", g) for k, g in enumerate(
+            (s.adaptation.Gamma1, s.adaptation.Gamma2, s.adaptation.Gamma3, s.adaptation.Gamma4), start=1) if g is not None
+    ):
+        mat = s.matrix(val, *((n, n) if key.startswith("reference") else (m, m)))
+        if not np.allclose(mat, mat.T):
+            out.append(f"{key}: must be symmetric")
+        elif key.startswith("adaptation") and np.linalg.eigvalsh(mat)[0] <= 0:
+            out.append(f"{key}: must be positive definite")
+    for k, ob in enumerate(s.obstacles):
+        vectors = {"circle": ("center",), "halfplane": ("normal",), "ellipse": ("center", "semi_axes")}[ob.shape]
+        for key in vectors:
+            if len(getattr(ob, key)) != n:
+                out.append(f"obstacles[{k}].{key}: expected {n} values, got {len(getattr(ob, key))}")
+        if isinstance(ob, HalfPlaneSpec) and not any(ob.normal):
+            out.append(f"obstacles[{k}].normal: must be non-zero")
+        if isinstance(ob, EllipseSpec):
+            if any(a <= 0 for a in ob.semi_axes):
+                out.append(f"obstacles[{k}].semi_axes: every semi-axis must be > 0")
+            if ob.angle_deg != 0.0 and n != 2:
+                out.append(f"obstacles[{k}].angle_deg: a rotation angle is defined only for n = 2")
+    steps = s.control_period / s.simulation.dt
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+        out.append(f"simulation.control_rate: the period 1/rate = {s.control_period:.6g} s must be a whole "
+                   f"number (>= 1) of simulation.dt = {s.simulation.dt:.6g} s steps")
+    if out:
+        return out
+    barriers = build_barriers(s.obstacles)
+    for k, a in enumerate(s.agents):
+        for ob_k, bar in enumerate(barriers):
+            h0 = float(bar.value(np.asarray(a.x0, dtype=float)))
+            if h0 < 0:
+                out.append(f"agents[{k}].x0: starts inside obstacles[{ob_k}] (h = {h0:.4g} < 0)")
+    return out
+
+
+def _format_validation(err: ValidationError) -> list[str]:
+    lines = []
+    for e in err.errors():
+        loc = ""
+        for part in e["loc"]:
+            if isinstance(part, int):
+                loc += f"[{part}]"
+            elif part in ("circle", "halfplane", "ellipse", "schedule", "eta_bar"):
+                continue
+            else:
+                loc += ("." if loc else "") + str(part)
+        msg = str(e["msg"]).removeprefix("Value error, ")
+        if not loc:
+            lines.extend(msg.splitlines())
+        else:
+            lines.append(f"{loc}: {msg}")
+    return lines
+
+
+def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    """Validate a scenario document (already parsed TOML)."""
+    try:
+        return Scenario.model_validate(doc)
+    except ValidationError as err:
+        raise ScenarioError(f"{source}: invalid scenario:\n" + "\n".join("  " + x for x in _format_validation(err))) from None
+
+
+def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
+    """Read, override and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+        TOML file.
+    overrides : list of str
+        ``KEY=VALUE`` assignments by dotted path, applied before validation.
+
+    Raises
+    ------
+    ScenarioError
+        File missing, not TOML, a bad override, or any invalid key (all listed at once).
+    """
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    try:
+        for item in overrides:
+            apply_override(doc, item)
+    except OverrideError as err:
+        raise ScenarioError(f"{path}: {err}") from None
+    return parse_scenario(doc, str(path))

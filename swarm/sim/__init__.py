@@ -1,0 +1,1 @@
+"""Single-process reference simulator: continuous plant, sampled controllers."""

@@ -1,0 +1,34 @@
+"""Running minima of barrier values and inter-agent distances at every plant step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm.control.barriers import Barrier, evaluate_all
+
+
+class SafetyMonitor:
+    """Tracks min_t h_l(x_i(t)) per agent and obstacle and min_t ||x_i - x_j||.
+
+    Parameters
+    ----------
+    barriers : tuple of Barrier
+        Physical obstacles (no tube).
+    agents : int
+        N.
+    """
+
+    def __init__(self, barriers: tuple[Barrier, ...], agents: int):
+        self.barriers = barriers
+        self.min_h = np.full((agents, len(barriers)), np.inf)
+        self.min_distance = np.inf
+        self._pairs = np.triu_indices(agents, 1)
+
+    def observe(self, x: np.ndarray) -> np.ndarray:
+        """Update with positions x (N, n); returns h (N, L) at x."""
+        h = evaluate_all(self.barriers, x)
+        np.minimum(self.min_h, h, out=self.min_h)
+        if self._pairs[0].size:
+            d = np.linalg.norm(x[self._pairs[0]] - x[self._pairs[1]], axis=-1)
+            self.min_distance = min(self.min_distance, float(d.min()))
+        return h

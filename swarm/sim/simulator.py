@@ -1,0 +1,107 @@
+"""Single-process simulation: RK4 plant at dt, every agent's controller at its period with zero-order hold.
+
+Neighbour data reaches an agent one control period after it was produced, as in the networked
+runtime: at tick k agent i uses (x_j, z_j) that agent j published at tick k - 1 (none at k = 0).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from swarm.assembly import Assembly
+from swarm.control.agent_controller import AgentController, NeighbourData
+from swarm.control.qp_filter import FilterStatus
+from swarm.sim.safety_monitor import SafetyMonitor
+from swarm.sim.timeseries import STATUS_CODES, TimeSeries
+from sim_plant.integrator import rk4_step
+
+DIVERGENCE_LIMIT = 1e4
+
+
+@dataclass
+class SimResult:
+    """Outcome of a simulation.
+
+    Attributes
+    ----------
+    series : TimeSeries
+    final_x : ndarray, shape (N, n)
+        Plant state at the end (m).
+    final_t : float
+        Time reached (s); less than the duration when the run diverged.
+    monitor : SafetyMonitor
+        Minima over every plant step.
+    diverged : bool
+    controllers : dict[int, AgentController]
+    wall_s : float
+        Wall-clock time of the loop (s).
+    """
+
+    series: TimeSeries
+    final_x: np.ndarray
+    final_t: float
+    monitor: SafetyMonitor
+    diverged: bool
+    controllers: dict[int, AgentController]
+    wall_s: float
+
+
+def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None = None) -> SimResult:
+    """Run the scenario to its duration (or until the state diverges).
+
+    Parameters
+    ----------
+    asm : Assembly
+    progress : callable, optional
+        Called as ``progress(t, x)`` once per simulated second.
+    """
+    s = asm.scenario
+    period, dt = s.control_period, s.simulation.dt
+    substeps = int(round(period / dt))
+    ticks = int(round(s.simulation.duration / period))
+    ids = asm.ids
+    controllers = {i: asm.controller(i) for i in ids}
+    q = controllers[ids[0]].theta.shape[1]
+    series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
+    monitor = SafetyMonitor(asm.barriers, len(ids))
+    x = asm.x0.copy()
+    h = monitor.observe(x)
+    published: dict[int, NeighbourData] = {}
+    neighbours = {i: asm.graph.neighbours(i) for i in ids}
+    u = np.zeros((len(ids), s.m))
+    diverged = False
+    next_report = 1.0
+    start = time.perf_counter()
+    t = 0.0
+    k = 0
+    for k in range(ticks):
+        t = k * period
+        outputs = []
+        for a, i in enumerate(ids):
+            view = {j: published[j] for j in neighbours[i] if j in published}
+            series.theta[k, a] = controllers[i].theta
+            out = controllers[i].step(t, x[a], view)
+            outputs.append(out)
+            u[a] = out.u
+            series.z[k, a] = out.z
+            series.delta[k, a] = out.delta
+            series.status[k, a] = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
+        published = {i: NeighbourData(x[a].copy(), outputs[a].z) for a, i in enumerate(ids)}
+        series.t[k], series.x[k], series.u[k], series.h[k] = t, x, u, h
+        for sub in range(substeps):
+            x = rk4_step(asm.plant, t + sub * dt, x, u, dt)
+            h = monitor.observe(x)
+        t = (k + 1) * period
+        if not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_LIMIT:
+            diverged = True
+            break
+        if progress is not None and t >= next_report:
+            progress(t, x)
+            next_report += 1.0
+    wall = time.perf_counter() - start
+    done = k + 1
+    return SimResult(series.truncated(done), x, t, monitor, diverged, controllers, wall)
