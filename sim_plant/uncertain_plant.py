@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -29,9 +29,16 @@ class UncertainLinearPlant:
     lam: np.ndarray
     xi: np.ndarray
     omega: Omega
+    _b_lam: np.ndarray = field(init=False, repr=False)
+    _b_xi: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_b_lam", self.b @ self.lam)
+        object.__setattr__(self, "_b_xi", self.b @ self.xi)
 
     def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """x' for states x (N, n) and held inputs u (N, m), shape (N, n) (m/s)."""
-        w = self.omega(x, t)
-        inner = np.einsum("imk,ik->im", self.lam, u) + np.einsum("imp,ip->im", self.xi, w)
-        return np.einsum("inj,ij->in", self.a, x) + np.einsum("inm,im->in", self.b, inner)
+        drive = (self.a @ x[..., None] + self._b_lam @ u[..., None])[..., 0]
+        if self._b_xi.shape[-1]:
+            drive += (self._b_xi @ self.omega(x, t)[..., None])[..., 0]
+        return drive

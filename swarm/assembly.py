@@ -8,7 +8,7 @@ import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.agent_controller import AgentController, ControllerSettings
-from swarm.control.barriers import Barrier
+from swarm.control.barriers import BarrierField
 from swarm.control.design import Design, design_gains
 from swarm.control.matching import matching_parameters
 from swarm.control.reference_model import ReferenceModel
@@ -82,7 +82,7 @@ class Assembly:
     ids: tuple[int, ...]
     x0: np.ndarray
     targets: np.ndarray
-    barriers: tuple[Barrier, ...]
+    barriers: BarrierField
 
     def controller(self, agent_id: int) -> AgentController:
         """A fresh controller for one agent (z(0) = x(0), theta(0) from the estimates)."""
@@ -105,7 +105,7 @@ class Assembly:
             adaptive_law=AdaptiveLaw(gains, sizes, omega_map),
             adaptation=s.adaptation.enabled,
             omega=s.plant.omega.build(),
-            barriers=tuple(b.inflated(s.filter.tube) for b in self.barriers) if s.filter.tube else self.barriers,
+            barriers=self.barriers.inflated(s.filter.tube) if s.filter.tube else self.barriers,
             filter_enabled=s.filter.enabled,
             alpha0=s.filter.alpha0,
             buffer=_buffer(s, design),
@@ -124,5 +124,5 @@ def assemble(s: Scenario) -> Assembly:
         ids=tuple(a.id for a in agents),
         x0=np.array([a.x0 for a in agents], dtype=float),
         targets=np.array([a.target for a in agents], dtype=float),
-        barriers=build_barriers(s.obstacles),
+        barriers=build_barriers(s.obstacles, s.n),
     )

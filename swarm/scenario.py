@@ -304,10 +304,9 @@ def _cross_problems(s: Scenario) -> list[str]:
                    f"number (>= 1) of simulation.dt = {s.simulation.dt:.6g} s steps")
     if out:
         return out
-    barriers = build_barriers(s.obstacles)
+    barriers = build_barriers(s.obstacles, n)
     for k, a in enumerate(s.agents):
-        for ob_k, bar in enumerate(barriers):
-            h0 = float(bar.value(np.asarray(a.x0, dtype=float)))
+        for ob_k, h0 in enumerate(barriers.value(np.asarray(a.x0, dtype=float))):
             if h0 < 0:
                 out.append(f"agents[{k}].x0: starts inside obstacles[{ob_k}] (h = {h0:.4g} < 0)")
     return out

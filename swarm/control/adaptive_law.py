@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 
 @dataclass(frozen=True)
 class AdaptiveLaw:
-    """Euler-stepped gradient law for the stacked parameter matrix theta = [theta_1 ... theta_k].
+    """Gradient law for the stacked parameter matrix theta = [theta_1 ... theta_k] (m, q).
 
     Attributes
     ----------
@@ -24,14 +24,16 @@ class AdaptiveLaw:
     gains: tuple[np.ndarray, ...]
     block_sizes: tuple[int, ...]
     omega_map: np.ndarray
+    _stacked: np.ndarray = field(init=False, repr=False)
+    _column_block: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_stacked", np.vstack(self.gains))
+        object.__setattr__(self, "_column_block", np.repeat(np.arange(len(self.gains)), self.block_sizes))
 
     def rate(self, error: np.ndarray, regressor: np.ndarray) -> np.ndarray:
         """theta' for tracking error e = x - z (n,) and regressor phi (q,), shape (m, q)."""
         omega = self.omega_map @ error
-        out = np.empty((omega.size, regressor.size))
-        start = 0
-        for gain, size in zip(self.gains, self.block_sizes):
-            stop = start + size
-            out[:, start:stop] = -np.outer(gain @ omega, regressor[start:stop])
-            start = stop
-        return out
+        m = omega.size
+        scaled = (self._stacked @ omega).reshape(len(self.gains), m)
+        return -scaled[self._column_block].T * regressor

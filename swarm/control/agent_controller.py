@@ -6,13 +6,14 @@ neighbours; the same object runs inside the single-process simulator and the age
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal, Mapping
 
 import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
-from swarm.control.barriers import Barrier, evaluate_all, gradients_all
+from swarm.control.barriers import BarrierField
 from swarm.control.gcbf import obstacle_rows
 from swarm.control.qp_filter import FilterStatus, GcbfFilter
 from swarm.control.reference_model import ReferenceModel
@@ -47,7 +48,7 @@ class ControllerSettings:
         Whether theta is updated (False freezes theta(0)).
     omega : Omega
         Known regressor omega(x, t).
-    barriers : tuple of Barrier
+    barriers : BarrierField
         Obstacles as the filter sees them (inflated by any tube margin).
     filter_enabled : bool
     alpha0 : float
@@ -64,7 +65,7 @@ class ControllerSettings:
     adaptive_law: AdaptiveLaw
     adaptation: bool
     omega: Omega
-    barriers: tuple[Barrier, ...]
+    barriers: BarrierField
     filter_enabled: bool
     alpha0: float
     buffer: ScheduleBuffer | EtaBarBuffer
@@ -145,13 +146,13 @@ class AgentController:
         delta_star = sum_t - k * s.target
         r = s.target if s.law == "default" else np.zeros_like(x)
 
-        h_z = evaluate_all(s.barriers, z)
+        h_z = s.barriers.value(z)
         status: FilterStatus | None = None
         delta = delta_star
-        if s.filter_enabled and s.barriers:
+        if s.filter_enabled and len(s.barriers):
             drift0 = ref.drift_without_delta(z, x, r, coupling_z)
-            grad_z = gradients_all(s.barriers, z)
-            inputs = BufferInputs(t, x, self._last_drift, gradients_all(s.barriers, x), self._last_regressor_norm)
+            grad_z = s.barriers.gradient(z)
+            inputs = BufferInputs(t, x, self._last_drift, self._last_regressor_norm)
             upsilon = s.buffer(inputs, s.barriers, s.alpha0)
             g_mat, g_vec = obstacle_rows(h_z, grad_z, drift0, ref.b_theta, s.alpha0, upsilon)
             result = self.filter.solve(delta_star, g_mat, g_vec)
@@ -164,7 +165,7 @@ class AgentController:
             parts.append(r)
         regressor = np.concatenate(parts)
         u = self.theta @ regressor
-        self._last_regressor_norm = float(np.linalg.norm(regressor))
+        self._last_regressor_norm = math.sqrt(float(regressor @ regressor))
         if s.adaptation:
             self.theta = self.theta + ref.period * s.adaptive_law.rate(x - z, regressor)
         self.z = ref.step(z, x, r, coupling_z, delta)

@@ -1,7 +1,8 @@
-"""Barrier functions h(p) >= 0 on an agent's state, each with its gradient.
+"""Barrier functions h(p) >= 0 on an agent's state, with gradients, for groups of obstacles.
 
-Every barrier works on points of any dimension n and on batches: ``value`` takes an array of
-shape (..., n) and returns shape (...); ``gradient`` returns shape (..., n).
+A group holds K obstacles of one shape and evaluates them together: ``value`` maps points of
+shape (..., n) to (..., K) and ``gradient`` to (..., K, n).  A :class:`BarrierField` chains
+groups in scenario order; it is what the filter and the safety monitor use.
 """
 
 from __future__ import annotations
@@ -12,143 +13,188 @@ from typing import Literal, Protocol
 import numpy as np
 
 
-class Barrier(Protocol):
-    """A continuously differentiable h with the safe set {p : h(p) >= 0}."""
+class BarrierGroup(Protocol):
+    """K continuously differentiable h_k with safe sets {p : h_k(p) >= 0}."""
+
+    def __len__(self) -> int: ...
 
     def value(self, p: np.ndarray) -> np.ndarray:
-        """h(p), shape (...) for p of shape (..., n)."""
+        """h(p), shape (..., K) for p of shape (..., n)."""
         ...
 
     def gradient(self, p: np.ndarray) -> np.ndarray:
-        """dh/dp, shape (..., n)."""
+        """dh/dp, shape (..., K, n)."""
         ...
 
-    def inflated(self, margin: float) -> Barrier:
-        """The same obstacle grown by ``margin`` metres (a tube for the tracking error)."""
+    def inflated(self, margin: float) -> BarrierGroup:
+        """The same obstacles grown by ``margin`` metres (a tube for the tracking error)."""
         ...
 
-    def kappa1(self, p: np.ndarray, radius: float) -> float:
-        """A Lipschitz constant of h on the ball of ``radius`` (m) around p."""
+    def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
+        """Lipschitz constants of each h_k on the ball of ``radius`` (m) around p (n,), shape (K,)."""
         ...
 
-    def kappa2(self, p: np.ndarray, radius: float) -> float:
-        """A Lipschitz constant of dh/dp on the ball of ``radius`` (m) around p."""
+    def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
+        """Lipschitz constants of each dh_k/dp on that ball, shape (K,)."""
         ...
 
 
 @dataclass(frozen=True)
-class Circle:
-    """Ball obstacle (circle in 2-D): centre c (m), radius r (m).
+class Circles:
+    """Ball obstacles (circles in 2-D): centres c_k (K, n) and radii r_k (K,) in metres.
 
     ``form="squared"`` is the paper's h = ||p - c||^2 - r^2 (m^2); ``form="distance"`` is
-    h = ||p - c|| - r (m), whose gradient has unit norm, which keeps alpha_0 in 1/s meaningful
+    h = ||p - c|| - r (m), whose gradient has unit norm, so that alpha_0 keeps one meaning
     across obstacle sizes.
     """
 
-    center: np.ndarray
-    radius: float
+    centers: np.ndarray
+    radii: np.ndarray
     form: Literal["squared", "distance"] = "squared"
 
-    def kappa2(self, p: np.ndarray, radius: float) -> float:
-        if self.form == "squared":
-            return 2.0
-        gap = float(np.linalg.norm(p - self.center)) - radius
-        return 1.0 / gap if gap > 0 else float("inf")
+    def __len__(self) -> int:
+        return len(self.radii)
+
+    def _offset(self, p: np.ndarray) -> np.ndarray:
+        return p[..., None, :] - self.centers
 
     def value(self, p: np.ndarray) -> np.ndarray:
-        d = p - self.center
+        d = self._offset(p)
         if self.form == "squared":
-            return np.einsum("...i,...i->...", d, d) - self.radius**2
-        return np.linalg.norm(d, axis=-1) - self.radius
+            return np.einsum("...ki,...ki->...k", d, d) - self.radii**2
+        return np.linalg.norm(d, axis=-1) - self.radii
 
     def gradient(self, p: np.ndarray) -> np.ndarray:
-        d = p - self.center
+        d = self._offset(p)
         if self.form == "squared":
             return 2.0 * d
-        norm = np.linalg.norm(d, axis=-1, keepdims=True)
-        return d / np.maximum(norm, 1e-12)
+        return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
 
-    def inflated(self, margin: float) -> Circle:
-        return Circle(self.center, self.radius + margin, self.form)
+    def inflated(self, margin: float) -> Circles:
+        return Circles(self.centers, self.radii + margin, self.form)
 
-    def kappa1(self, p: np.ndarray, radius: float) -> float:
+    def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
         if self.form == "distance":
-            return 1.0
-        return 2.0 * (float(np.linalg.norm(p - self.center)) + radius)
+            return np.ones(len(self))
+        return 2.0 * (np.linalg.norm(self._offset(p), axis=-1) + radius)
+
+    def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
+        if self.form == "squared":
+            return np.full(len(self), 2.0)
+        gap = np.linalg.norm(self._offset(p), axis=-1) - radius
+        return np.where(gap > 0, 1.0 / np.maximum(gap, 1e-300), np.inf)
 
 
 @dataclass(frozen=True)
-class HalfPlane:
-    """Wall: the safe side is {p : n^T p >= offset}; h = n^T p - offset (m), n of unit norm."""
+class HalfPlanes:
+    """Walls: the safe side of wall k is {p : n_k^T p >= o_k}; h = n_k^T p - o_k (m), n_k unit."""
 
-    normal: np.ndarray
-    offset: float
+    normals: np.ndarray
+    offsets: np.ndarray
 
     def __post_init__(self) -> None:
-        norm = float(np.linalg.norm(self.normal))
-        if norm == 0.0:
-            raise ValueError("half-plane normal must be non-zero")
-        object.__setattr__(self, "normal", np.asarray(self.normal, dtype=float) / norm)
-        object.__setattr__(self, "offset", float(self.offset) / norm)
+        norms = np.linalg.norm(self.normals, axis=1)
+        if np.any(norms == 0.0):
+            raise ValueError("half-plane normals must be non-zero")
+        object.__setattr__(self, "normals", np.asarray(self.normals, dtype=float) / norms[:, None])
+        object.__setattr__(self, "offsets", np.asarray(self.offsets, dtype=float) / norms)
+
+    def __len__(self) -> int:
+        return len(self.offsets)
 
     def value(self, p: np.ndarray) -> np.ndarray:
-        return p @ self.normal - self.offset
+        return p @ self.normals.T - self.offsets
 
     def gradient(self, p: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.normal, p.shape).copy()
+        return np.broadcast_to(self.normals, p.shape[:-1] + self.normals.shape).copy()
 
-    def inflated(self, margin: float) -> HalfPlane:
-        return HalfPlane(self.normal, self.offset + margin)
+    def inflated(self, margin: float) -> HalfPlanes:
+        return HalfPlanes(self.normals, self.offsets + margin)
 
-    def kappa1(self, p: np.ndarray, radius: float) -> float:
-        return 1.0
+    def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
+        return np.ones(len(self))
 
-    def kappa2(self, p: np.ndarray, radius: float) -> float:
-        return 0.0
+    def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
+        return np.zeros(len(self))
 
 
 @dataclass(frozen=True)
-class Ellipse:
-    """Ellipsoid obstacle {p : (p - c)^T W (p - c) < 1}, W = R diag(1/a^2) R^T.
+class Ellipses:
+    """Ellipsoids {p : (p - c_k)^T W_k (p - c_k) < 1} with W_k = R_k diag(1/a_k^2) R_k^T.
 
-    h = (p - c)^T W (p - c) - 1 (dimensionless).  ``semi_axes`` a (m) are along the columns of
-    ``rotation`` R (identity for axis-aligned).  Inflating by a margin grows every semi-axis.
+    h = (p - c)^T W (p - c) - 1 (dimensionless).  ``semi_axes`` a_k (K, n) in metres lie along
+    the columns of ``rotations`` R_k (K, n, n).  Inflating by a margin grows every semi-axis.
     """
 
-    center: np.ndarray
+    centers: np.ndarray
     semi_axes: np.ndarray
-    rotation: np.ndarray
+    rotations: np.ndarray
 
     @property
-    def weight(self) -> np.ndarray:
-        return self.rotation @ np.diag(1.0 / np.asarray(self.semi_axes) ** 2) @ self.rotation.T
+    def weights(self) -> np.ndarray:
+        """W_k, shape (K, n, n)."""
+        inv_sq = 1.0 / np.asarray(self.semi_axes) ** 2
+        return np.einsum("kij,kj,klj->kil", self.rotations, inv_sq, self.rotations)
 
-    def kappa2(self, p: np.ndarray, radius: float) -> float:
-        return 2.0 * float(np.max(1.0 / np.asarray(self.semi_axes) ** 2))
+    def __len__(self) -> int:
+        return len(self.centers)
 
     def value(self, p: np.ndarray) -> np.ndarray:
-        d = p - self.center
-        return np.einsum("...i,ij,...j->...", d, self.weight, d) - 1.0
+        d = p[..., None, :] - self.centers
+        return np.einsum("...ki,kij,...kj->...k", d, self.weights, d) - 1.0
 
     def gradient(self, p: np.ndarray) -> np.ndarray:
-        return 2.0 * (p - self.center) @ self.weight
+        d = p[..., None, :] - self.centers
+        return 2.0 * np.einsum("...ki,kij->...kj", d, self.weights)
 
-    def inflated(self, margin: float) -> Ellipse:
-        return Ellipse(self.center, np.asarray(self.semi_axes) + margin, self.rotation)
+    def inflated(self, margin: float) -> Ellipses:
+        return Ellipses(self.centers, np.asarray(self.semi_axes) + margin, self.rotations)
 
-    def kappa1(self, p: np.ndarray, radius: float) -> float:
-        return self.kappa2(p, radius) * (float(np.linalg.norm(p - self.center)) + radius)
+    def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
+        return self.kappa2(p, radius) * (np.linalg.norm(p - self.centers, axis=-1) + radius)
 
-
-def evaluate_all(barriers: tuple[Barrier, ...], p: np.ndarray) -> np.ndarray:
-    """Values of every barrier at p: shape (..., K) for p of shape (..., n)."""
-    if not barriers:
-        return np.zeros(p.shape[:-1] + (0,))
-    return np.stack([b.value(p) for b in barriers], axis=-1)
+    def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
+        return 2.0 * np.max(1.0 / np.asarray(self.semi_axes) ** 2, axis=1)
 
 
-def gradients_all(barriers: tuple[Barrier, ...], p: np.ndarray) -> np.ndarray:
-    """Gradients of every barrier at one point p (n,): shape (K, n)."""
-    if not barriers:
-        return np.zeros((0, p.shape[-1]))
-    return np.stack([b.gradient(p) for b in barriers], axis=0)
+@dataclass(frozen=True)
+class BarrierField:
+    """All obstacles of a scenario, as consecutive groups in scenario order.
+
+    Attributes
+    ----------
+    groups : tuple of BarrierGroup
+    dim : int
+        State dimension n.
+    """
+
+    groups: tuple[BarrierGroup, ...]
+    dim: int
+
+    def __len__(self) -> int:
+        return sum(len(g) for g in self.groups)
+
+    def _join(self, parts: list[np.ndarray], shape: tuple[int, ...], axis: int) -> np.ndarray:
+        if not parts:
+            return np.zeros(shape)
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=axis)
+
+    def value(self, p: np.ndarray) -> np.ndarray:
+        """h of every obstacle, shape (..., K)."""
+        return self._join([g.value(p) for g in self.groups], p.shape[:-1] + (0,), -1)
+
+    def gradient(self, p: np.ndarray) -> np.ndarray:
+        """dh/dp of every obstacle, shape (..., K, n)."""
+        return self._join([g.gradient(p) for g in self.groups], p.shape[:-1] + (0, self.dim), -2)
+
+    def inflated(self, margin: float) -> BarrierField:
+        """Every obstacle grown by ``margin`` metres."""
+        return BarrierField(tuple(g.inflated(margin) for g in self.groups), self.dim)
+
+    def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
+        """Lipschitz constants of each h on the ball of ``radius`` around p, shape (K,)."""
+        return self._join([g.kappa1(p, radius) for g in self.groups], (0,), 0)
+
+    def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
+        """Lipschitz constants of each gradient on that ball, shape (K,)."""
+        return self._join([g.kappa2(p, radius) for g in self.groups], (0,), 0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -35,7 +36,8 @@ class Omega:
     def __call__(self, x: np.ndarray, t: float) -> np.ndarray:
         if self.kind == "sign_trig":
             n = x.shape[-1]
-            wave = np.where(np.arange(n) % 2 == 0, np.cos(self.frequency * t), np.sin(self.frequency * t))
+            c, s = math.cos(self.frequency * t), math.sin(self.frequency * t)
+            wave = np.array([c, s] * (n // 2) + [c] * (n % 2))
             return np.sign(x) * wave
         if self.kind == "constant":
             return np.ones(x.shape[:-1] + (1,))

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm.control.barriers import Barrier
+from swarm.control.barriers import BarrierField
 
 
 @dataclass(frozen=True)
@@ -21,8 +21,6 @@ class BufferInputs:
         Plant state of the agent.
     drift : ndarray, shape (n,)
         A_m z + B u_bar of the reference model (previous filter solution), m/s.
-    grad_x : ndarray, shape (K, n)
-        Gradients of the K barriers at x.
     regressor_norm : float
         Euclidean norm of the adaptive regressor (x, xi, omega[, r]).
     """
@@ -30,7 +28,6 @@ class BufferInputs:
     t: float
     x: np.ndarray
     drift: np.ndarray
-    grad_x: np.ndarray
     regressor_norm: float
 
 
@@ -42,7 +39,7 @@ class ScheduleBuffer:
     after: float
     t_hat: float
 
-    def __call__(self, inputs: BufferInputs, barriers: tuple[Barrier, ...], alpha0: float) -> np.ndarray:
+    def __call__(self, inputs: BufferInputs, barriers: BarrierField, alpha0: float) -> np.ndarray:
         level = self.before if inputs.t < self.t_hat else self.after
         return np.full(len(barriers), level)
 
@@ -83,18 +80,15 @@ class EtaBarBuffer:
     b_abs_ones: np.ndarray
     t_hat: float
 
-    def __call__(self, inputs: BufferInputs, barriers: tuple[Barrier, ...], alpha0: float) -> np.ndarray:
+    def __call__(self, inputs: BufferInputs, barriers: BarrierField, alpha0: float) -> np.ndarray:
         early = inputs.t < self.t_hat
         xi_e = self.error_bound if early else self.eps_e
         xi_u = self.c_theta * inputs.regressor_norm if early else self.eps_u
         drift_inf = float(np.max(np.abs(inputs.drift))) if inputs.drift.size else 0.0
         plant_term = xi_e * self.a_bar.sum(axis=1) + self.c_lambda * xi_u * self.b_abs_ones
-        out = np.empty(len(barriers))
-        for k, bar in enumerate(barriers):
-            out[k] = (alpha0 * bar.kappa1(inputs.x, xi_e) * xi_e
-                      + bar.kappa2(inputs.x, xi_e) * xi_e * drift_inf
-                      + float(np.abs(inputs.grad_x[k]) @ plant_term))
-        return out
+        return (alpha0 * barriers.kappa1(inputs.x, xi_e) * xi_e
+                + barriers.kappa2(inputs.x, xi_e) * xi_e * drift_inf
+                + np.abs(barriers.gradient(inputs.x)) @ plant_term)
 
 
 def corollary1_error_bound(p_mat: np.ndarray, c_e: float, c_lambda: float, c_theta: float, gamma_max: float) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm.control.barriers import Barrier, evaluate_all
+from swarm.control.barriers import BarrierField
 
 
 class SafetyMonitor:
@@ -12,13 +12,13 @@ class SafetyMonitor:
 
     Parameters
     ----------
-    barriers : tuple of Barrier
+    barriers : BarrierField
         Physical obstacles (no tube).
     agents : int
         N.
     """
 
-    def __init__(self, barriers: tuple[Barrier, ...], agents: int):
+    def __init__(self, barriers: BarrierField, agents: int):
         self.barriers = barriers
         self.min_h = np.full((agents, len(barriers)), np.inf)
         self.min_distance = np.inf
@@ -26,7 +26,7 @@ class SafetyMonitor:
 
     def observe(self, x: np.ndarray) -> np.ndarray:
         """Update with positions x (N, n); returns h (N, L) at x."""
-        h = evaluate_all(self.barriers, x)
+        h = self.barriers.value(x)
         np.minimum(self.min_h, h, out=self.min_h)
         if self._pairs[0].size:
             d = np.linalg.norm(x[self._pairs[0]] - x[self._pairs[1]], axis=-1)

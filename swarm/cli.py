@@ -1,0 +1,111 @@
+"""The ``swarm`` command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from swarm.control.design import DesignError
+from swarm.control.matching import MatchingError
+from swarm.scenario import ScenarioError, load_scenario
+
+
+def _add_scenario_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario TOML file")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key by its dotted TOML path (repeatable), e.g. --set filter.alpha0=10")
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from swarm.assembly import assemble
+    from swarm.sim.run import run_simulation
+
+    asm = assemble(load_scenario(args.scenario, args.overrides))
+    out = args.out or Path("runs") / asm.scenario.name.replace("/", "_")
+
+    def progress(t: float, x: np.ndarray) -> None:
+        err = float(np.linalg.norm(x - asm.targets, axis=-1).max())
+        h = asm.barriers.value(x)
+        hmin = f"{float(h.min()):8.4f}" if h.size else "     n/a"
+        print(f"  t = {t:6.1f} s   formation error {err:8.4f} m   min h {hmin}", flush=True)
+
+    if not args.quiet:
+        print(f"simulating {asm.scenario.name} ({len(asm.ids)} agents, law {asm.scenario.controller.law}, "
+              f"{asm.scenario.simulation.duration:g} s)")
+    metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots)
+    keys = ("safe", "min_h", "collided_agents", "final_formation_error", "final_equilibrium_error",
+            "settle_time_5pct", "min_interagent_distance", "qp_solves", "qp_infeasible", "diverged", "wall_time_s")
+    print(json.dumps({k: metrics[k] for k in keys}, indent=2))
+    print(f"wrote {out}/metrics.json, timeseries.npz" + ("" if args.no_plots else ", trajectories.png, barrier.png, formation_error.png"))
+    return 0
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    from swarm.assembly import build_design
+    from swarm.control.matching import matching_parameters
+
+    s = load_scenario(args.scenario, args.overrides)
+    design = build_design(s)
+    print(design.report())
+    n, m, p = s.n, s.m, s.p
+    est = matching_parameters(design, s.matrix(s.estimate.A, n, n), s.matrix(s.estimate.Lambda, m, m), s.matrix(s.estimate.Xi, m, p))
+    true = matching_parameters(design, s.matrix(s.plant.A, n, n), s.matrix(s.plant.Lambda, m, m), s.matrix(s.plant.Xi, m, p))
+    names = ["theta_1", "theta_2", "theta_3", "theta_4"]
+    for name, t0, ts in zip(names, est.blocks, true.blocks):
+        print(f"{name}(0) =\n{np.array2string(t0, precision=4)}\n{name}* (true plant) =\n{np.array2string(ts, precision=4)}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from swarm.bench.control import DEFAULT_SCENARIO, bench_control, format_report
+
+    fig = bench_control(args.scenario or DEFAULT_SCENARIO)
+    if args.json:
+        keys = ("control_step_us", "piqp_solve_us", "sim_wall_s", "sim_time_s")
+        print(json.dumps({k: fig[k] for k in keys}))
+    else:
+        print(format_report(fig))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="swarm", description="Safe and stable formation control for vehicle swarms.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("sim", help="single-process simulation of a scenario")
+    _add_scenario_args(p)
+    p.add_argument("--out", type=Path, help="output directory (default runs/<scenario name>)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=_cmd_sim)
+
+    p = sub.add_parser("design", help="print the gain design of a scenario and every condition checked")
+    _add_scenario_args(p)
+    p.set_defaults(func=_cmd_design)
+
+    p = sub.add_parser("bench", help="benchmarks")
+    bench = p.add_subparsers(dest="target", required=True)
+    b = bench.add_parser("control", help="control step vs raw PIQP, and the 20 s simulation")
+    b.add_argument("--json", action="store_true", help="print one JSON line")
+    b.add_argument("--scenario", type=Path, help="scenario to replay (default: the paper's ring with filter)")
+    b.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 for bad input)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (ScenarioError, DesignError, MatchingError) as err:
+        print(f"swarm {args.command}: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+"""``swarm sim``: simulate a scenario and write metrics.json, timeseries.npz and the plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from swarm.assembly import Assembly
+from swarm.control.design import reference_equilibrium
+from swarm.metrics import compute_metrics
+from swarm.plots import plot_run
+from swarm.sim.simulator import SimResult, simulate
+
+
+def metrics_of(asm: Assembly, result: SimResult) -> dict[str, Any]:
+    """metrics.json content for a finished simulation."""
+    metrics = compute_metrics(
+        result.series, result.final_t, result.final_x, result.monitor.min_h, result.monitor.min_distance,
+        {i: c.filter.solves for i, c in result.controllers.items()},
+        {i: c.filter.infeasible for i, c in result.controllers.items()},
+        result.diverged, reference_equilibrium(asm.design, asm.graph, asm.targets),
+    )
+    metrics["scenario"] = asm.scenario.name
+    metrics["law"] = asm.scenario.controller.law
+    metrics["wall_time_s"] = result.wall_s
+    return metrics
+
+
+def run_simulation(asm: Assembly, out_dir: Path, progress: Callable[[float, np.ndarray], None] | None = None,
+                   plots: bool = True) -> dict[str, Any]:
+    """Simulate and write every artefact into ``out_dir`` (created if needed); returns the metrics."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result = simulate(asm, progress)
+    metrics = metrics_of(asm, result)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    result.series.save(out_dir / "timeseries.npz")
+    if plots:
+        plot_run(result.series, asm.barriers, list(asm.graph.edges), out_dir, asm.scenario.name)
+    return metrics
