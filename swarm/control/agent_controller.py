@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, Mapping
+from typing import Iterable, Literal, Mapping
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class NeighbourData:
     """What agent i uses of neighbour j: plant state x_j and reference state z_j, shape (n,) each (m)."""
 
@@ -71,7 +71,7 @@ class ControllerSettings:
     buffer: ScheduleBuffer | EtaBarBuffer
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class ControlOutput:
     """Result of one control step.
 
@@ -116,6 +116,8 @@ class AgentController:
         n = self.z.size
         self._last_drift = np.zeros(n)
         self._last_regressor_norm = 0.0
+        self._zero = np.zeros(n)
+        self._target_sums: dict[frozenset[int], np.ndarray] = {}
 
     def step(self, t: float, x: np.ndarray, neighbours: Mapping[int, NeighbourData]) -> ControlOutput:
         """Advance one control period.
@@ -134,17 +136,14 @@ class AgentController:
         ref = s.reference
         z = self.z
         k = len(neighbours)
-        sum_x = np.zeros_like(x)
-        sum_z = np.zeros_like(x)
-        sum_t = np.zeros_like(x)
-        for j, data in neighbours.items():
-            sum_x += data.x
-            sum_z += data.z
-            sum_t += s.neighbour_targets[j]
+        sum_x, sum_z = self._zero, self._zero
+        for data in neighbours.values():
+            sum_x = sum_x + data.x
+            sum_z = sum_z + data.z
         coupling_x = sum_x - k * x
         coupling_z = sum_z - k * z
-        delta_star = sum_t - k * s.target
-        r = s.target if s.law == "default" else np.zeros_like(x)
+        delta_star = self._nominal_delta(neighbours.keys())
+        r = s.target if s.law == "default" else self._zero
 
         h_z = s.barriers.value(z)
         status: FilterStatus | None = None
@@ -170,3 +169,13 @@ class AgentController:
             self.theta = self.theta + ref.period * s.adaptive_law.rate(x - z, regressor)
         self.z = ref.step(z, x, r, coupling_z, delta)
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status)
+
+    def _nominal_delta(self, present: Iterable[int]) -> np.ndarray:
+        """Delta*_i = sum_j (x*_j - x*_i) over the neighbours present, cached per neighbour set."""
+        key = frozenset(present)
+        cached = self._target_sums.get(key)
+        if cached is None:
+            s = self.settings
+            cached = sum((s.neighbour_targets[j] - s.target for j in key), np.zeros_like(s.target))
+            self._target_sums[key] = cached
+        return cached

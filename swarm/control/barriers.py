@@ -7,7 +7,7 @@ groups in scenario order; it is what the filter and the safety monitor use.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
 import numpy as np
@@ -170,9 +170,13 @@ class BarrierField:
 
     groups: tuple[BarrierGroup, ...]
     dim: int
+    count: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "count", sum(len(g) for g in self.groups))
 
     def __len__(self) -> int:
-        return sum(len(g) for g in self.groups)
+        return self.count
 
     def _join(self, parts: list[np.ndarray], shape: tuple[int, ...], axis: int) -> np.ndarray:
         if not parts:

@@ -31,7 +31,7 @@ class FilterStatus(Enum):
     INFEASIBLE = "infeasible"
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class FilterResult:
     """Filtered reference input.
 
@@ -59,7 +59,7 @@ def normalise_rows(g_mat: np.ndarray, g_vec: np.ndarray) -> tuple[np.ndarray, np
     degenerate : ndarray of bool, shape (K,)
         Rows whose norm was below ``ROW_NORM_FLOOR`` (constant constraints 0 <= g).
     """
-    norms = np.linalg.norm(g_mat, axis=1)
+    norms = np.sqrt(np.einsum("ij,ij->i", g_mat, g_mat))
     degenerate = norms < ROW_NORM_FLOOR
     scale = np.where(degenerate, 1.0, norms)
     return g_mat / scale[:, None], g_vec / scale, degenerate
@@ -104,9 +104,9 @@ class GcbfFilter:
         g_vec : ndarray, shape (K,)
         """
         g_mat, g_vec, degenerate = normalise_rows(g_mat, g_vec)
-        if np.any(degenerate & (g_vec < 0)):
+        if (degenerate & (g_vec < 0)).any():
             return self._fallback(delta_star, g_mat, g_vec)
-        if np.all(g_mat @ delta_star <= g_vec):
+        if (g_mat @ delta_star <= g_vec).all():
             return FilterResult(delta_star.copy(), FilterStatus.INACTIVE, 0.0)
         self.solves += 1
         cost = -2.0 * delta_star

@@ -9,7 +9,7 @@ import numpy as np
 from swarm.control.barriers import BarrierField
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class BufferInputs:
     """What the buffer may look at in one control step.
 

@@ -1,0 +1,62 @@
+"""The ``swarm`` command run as a user runs it: as a subprocess, checking what it prints and writes."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import SCENARIOS
+
+RING = SCENARIOS / "paper" / "ring_adaptive_filter.toml"
+
+
+def swarm(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "swarm.cli", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.timeout(150)
+def test_sim_writes_metrics_series_and_plots(tmp_path: Path):
+    out = tmp_path / "run"
+    proc = swarm("sim", str(RING), "--out", str(out), "--set", "simulation.duration=2")
+    assert proc.returncode == 0, proc.stderr
+    assert "t =    1.0 s" in proc.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("safe", "min_h", "min_h_per_agent", "collided_agents", "final_formation_error", "settle_time_5pct",
+                "settle_time_1pct", "min_interagent_distance", "max_abs_u", "qp_solves", "qp_infeasible", "diverged",
+                "final_positions"):
+        assert key in metrics
+    assert set(metrics["final_positions"]) == {"1", "2", "3", "4"}
+    for name in ("timeseries.npz", "trajectories.png", "barrier.png", "formation_error.png"):
+        assert (out / name).stat().st_size > 0
+
+
+@pytest.mark.timeout(60)
+def test_design_prints_checks():
+    proc = swarm("design", str(RING))
+    assert proc.returncode == 0
+    assert "Theta =" in proc.stdout and "[ok  ] eq. (P b)" in proc.stdout
+    assert "theta_2* (true plant)" in proc.stdout
+
+
+@pytest.mark.timeout(60)
+def test_bad_input_exits_2_with_the_key():
+    proc = swarm("sim", str(RING), "--set", "filter.alpha0=-3")
+    assert proc.returncode == 2
+    assert "filter.alpha0: Input should be greater than 0" in proc.stderr
+    proc = swarm("design", str(RING), "--set", "reference.Q0=4.0")
+    assert proc.returncode == 2
+    assert "R of A_m^T R" in proc.stderr
+
+
+@pytest.mark.timeout(150)
+def test_bench_control_json(tmp_path: Path):
+    short = tmp_path / "short.toml"
+    short.write_text(RING.read_text().replace("duration = 20.0", "duration = 1.0"))
+    proc = swarm("bench", "control", "--json", "--scenario", str(short))
+    assert proc.returncode == 0, proc.stderr
+    fig = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert set(fig) == {"control_step_us", "piqp_solve_us", "sim_wall_s", "sim_time_s"}
+    assert fig["control_step_us"]["p50"] > 0 and fig["piqp_solve_us"]["p99"] >= fig["piqp_solve_us"]["p50"]
+    assert fig["sim_time_s"] == pytest.approx(1.0)
