@@ -60,6 +60,16 @@ def plot_trajectories(series: TimeSeries, field: BarrierField, edges: list[tuple
     plt.close(fig)
 
 
+def _finish_time_plot(fig: plt.Figure, ax: plt.Axes, path: Path, title: str, ylabel: str) -> None:
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def plot_barriers(series: TimeSeries, path: Path, title: str) -> None:
     """min over obstacles of h(x_i(t)) for each agent; below zero is a collision."""
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -68,27 +78,15 @@ def plot_barriers(series: TimeSeries, path: Path, title: str) -> None:
             ax.plot(series.t, series.h[:, a, :].min(axis=1), label=f"agent {i}")
         ax.set_yscale("symlog", linthresh=0.1)
     ax.axhline(0.0, color="k", lw=1)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("min_l h_l(x_i)")
-    ax.set_title(title)
     ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish_time_plot(fig, ax, path, title, "min_l h_l(x_i)")
 
 
 def plot_formation_error(series: TimeSeries, path: Path, title: str) -> None:
     """max_i ||x_i - x*_i|| over time, log scale."""
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(series.t, np.maximum(series.formation_error(), 1e-6))
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("max_i ||x_i - x*_i|| (m)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish_time_plot(fig, ax, path, title, "max_i ||x_i - x*_i|| (m)")
 
 
 def plot_run(series: TimeSeries, field: BarrierField, edges: list[tuple[int, int]], out_dir: Path, title: str) -> list[Path]:
