@@ -36,6 +36,14 @@ class UncertainLinearPlant:
         object.__setattr__(self, "_b_lam", self.b @ self.lam)
         object.__setattr__(self, "_b_xi", self.b @ self.xi)
 
+    def initial_state(self, x0: np.ndarray) -> np.ndarray:
+        """The plant state is the agent state itself, shape (N, n)."""
+        return x0.copy()
+
+    def measured(self, state: np.ndarray) -> np.ndarray:
+        """What telemetry reports: the full state, shape (N, n)."""
+        return state
+
     def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """x' for states x (N, n) and held inputs u (N, m), shape (N, n) (m/s)."""
         drive = (self.a @ x[..., None] + self._b_lam @ u[..., None])[..., 0]

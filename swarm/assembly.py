@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
-from swarm.control.agent_controller import AgentController, ControllerSettings
+from swarm.control.agent_controller import AgentController, ControllerSettings, InputLimits, PairSafety
 from swarm.control.barriers import BarrierField
 from swarm.control.design import Design, design_gains
 from swarm.control.matching import matching_parameters
@@ -15,8 +16,12 @@ from swarm.control.reference_model import ReferenceModel
 from swarm.control.safety_buffer import EtaBarBuffer, ScheduleBuffer, corollary1_error_bound
 from swarm.graph import Graph
 from swarm.obstacles import build_barriers
-from swarm.scenario import EtaBarUpsilon, Scenario
+from swarm.scenario import AgentSpec, EtaBarUpsilon, Scenario
+from swarm.sim.network import LinkDrop, NeighbourNetwork
+from sim_plant.copter_plant import CopterPlant
 from sim_plant.uncertain_plant import UncertainLinearPlant
+
+Plant = UncertainLinearPlant | CopterPlant
 
 
 def build_graph(s: Scenario) -> Graph:
@@ -34,23 +39,37 @@ def build_design(s: Scenario) -> Design:
     )
 
 
-def agents_in_order(s: Scenario) -> list:
+def agents_in_order(s: Scenario) -> list[AgentSpec]:
     """Agent specs sorted by id (the order of every per-agent array)."""
     return sorted(s.agents, key=lambda a: a.id)
 
 
-def build_plant(s: Scenario) -> UncertainLinearPlant:
+def _per_agent(s: Scenario, key: str, rows: int, cols: int) -> np.ndarray:
+    """One true-plant matrix per agent, shape (N, rows, cols): the agent's own value or the shared one."""
+    shared = getattr(s.plant, key)
+    out = []
+    for a in agents_in_order(s):
+        own = getattr(a.plant, key) if a.plant is not None else None
+        out.append(s.matrix(shared if own is None else own, rows, cols).reshape(rows, cols))
+    return np.array(out).reshape(len(s.agents), rows, cols)
+
+
+def build_plant(s: Scenario) -> Plant:
     """The true plant of every agent, heterogeneous where an agent overrides A, Lambda or Xi."""
     n, m, p = s.n, s.m, s.p
-    stacks: dict[str, list[np.ndarray]] = {"A": [], "B": [], "Lambda": [], "Xi": []}
-    for a in agents_in_order(s):
-        own = a.plant
-        stacks["A"].append(s.matrix(own.A if own and own.A is not None else s.plant.A, n, n))
-        stacks["B"].append(s.matrix(s.plant.B, n, m))
-        stacks["Lambda"].append(s.matrix(own.Lambda if own and own.Lambda is not None else s.plant.Lambda, m, m))
-        stacks["Xi"].append(s.matrix(own.Xi if own and own.Xi is not None else s.plant.Xi, m, p))
-    return UncertainLinearPlant(np.array(stacks["A"]), np.array(stacks["B"]), np.array(stacks["Lambda"]),
-                                np.array(stacks["Xi"]).reshape(len(s.agents), m, p), s.plant.omega.build())
+    lam, xi = _per_agent(s, "Lambda", m, m), _per_agent(s, "Xi", m, p)
+    omega = s.plant.omega.build()
+    if s.plant.model == "copter":
+        cop = s.plant.copter
+        gust = cop.gust
+        return CopterPlant(
+            lam, xi, omega, cop.accel_limit, cop.jerk_limit, cop.velocity_gain, cop.accel_gain,
+            np.zeros(n) if cop.wind is None else np.asarray(cop.wind, dtype=float),
+            np.zeros(n) if gust is None else np.asarray(gust.amplitude, dtype=float),
+            1.0 if gust is None else gust.period,
+        )
+    b = np.repeat(s.matrix(s.plant.B, n, m)[None], len(s.agents), axis=0)
+    return UncertainLinearPlant(_per_agent(s, "A", n, n), b, lam, xi, omega)
 
 
 def _gains(s: Scenario) -> tuple[np.ndarray, ...]:
@@ -71,6 +90,27 @@ def _buffer(s: Scenario, design: Design) -> ScheduleBuffer | EtaBarBuffer:
                         np.abs(design.b).sum(axis=1), up.T_hat)
 
 
+def _adaptive_law(s: Scenario, design: Design) -> AdaptiveLaw:
+    n, m, p = s.n, s.m, s.p
+    gains = _gains(s)
+    lam_hat = s.matrix(s.estimate.Lambda, m, m)
+    omega_map = np.diag(np.sign(np.diag(lam_hat))) @ design.b.T @ design.p_mat
+    bounds = None
+    if s.adaptation.bounds is not None:
+        spec = s.adaptation.bounds
+        given = [spec.theta1, spec.theta2, spec.theta3, spec.theta4][: len(gains)]
+        bounds = tuple((-math.inf, math.inf) if b is None else (float(b[0]), float(b[1])) for b in given)
+    return AdaptiveLaw(gains, (n, n, p, n)[: len(gains)], omega_map,
+                       s.adaptation.m0 if s.adaptation.normalise else None, bounds)
+
+
+def _pairs(s: Scenario) -> PairSafety | None:
+    spec = s.interagent
+    if spec is None:
+        return None
+    return PairSafety(spec.safety_radius + spec.margin, spec.sensing_radius, spec.alpha, spec.responsibility, spec.use_velocity)
+
+
 @dataclass(frozen=True)
 class Assembly:
     """Everything a run needs, built once from a scenario."""
@@ -78,7 +118,7 @@ class Assembly:
     scenario: Scenario
     graph: Graph
     design: Design
-    plant: UncertainLinearPlant
+    plant: Plant
     ids: tuple[int, ...]
     x0: np.ndarray
     targets: np.ndarray
@@ -91,26 +131,35 @@ class Assembly:
         k = self.ids.index(agent_id)
         target_of = dict(zip(self.ids, self.targets))
         reference = ReferenceModel(design.a_m, design.b, design.theta, design.b_r, s.reference.feedback, s.control_period)
-        lam_hat = s.matrix(s.estimate.Lambda, m, m)
-        omega_map = np.diag(np.sign(np.diag(lam_hat))) @ design.b.T @ design.p_mat
-        gains = _gains(s)
-        sizes = (n, n, p, n)[: len(gains)]
-        theta0 = matching_parameters(design, s.matrix(s.estimate.A, n, n), lam_hat, s.matrix(s.estimate.Xi, m, p)).stacked()
+        theta0 = matching_parameters(design, s.matrix(s.estimate.A, n, n), s.matrix(s.estimate.Lambda, m, m),
+                                     s.matrix(s.estimate.Xi, m, p)).stacked()
         settings = ControllerSettings(
             agent_id=agent_id,
             target=self.targets[k],
             neighbour_targets={j: target_of[j] for j in self.graph.neighbours(agent_id)},
             law=s.controller.law,
             reference=reference,
-            adaptive_law=AdaptiveLaw(gains, sizes, omega_map),
+            adaptive_law=_adaptive_law(s, design),
             adaptation=s.adaptation.enabled,
             omega=s.plant.omega.build(),
             barriers=self.barriers.inflated(s.filter.tube) if s.filter.tube else self.barriers,
             filter_enabled=s.filter.enabled,
+            constraint=s.filter.constraint,
             alpha0=s.filter.alpha0,
             buffer=_buffer(s, design),
+            pairs=_pairs(s),
+            limits=InputLimits(s.limits.speed, s.limits.accel),
         )
         return AgentController(settings, self.x0[k], theta0)
+
+    def network(self) -> NeighbourNetwork:
+        """The simulated delivery of neighbour data for this scenario."""
+        s, period = self.scenario, self.scenario.control_period
+        net = s.network
+        every = 1 if net.neighbour_rate is None else int(round((1.0 / net.neighbour_rate) / period))
+        drops = [LinkDrop(frozenset(f.edge), f.start, math.inf if f.duration is None else f.start + f.duration) for f in s.faults]
+        return NeighbourNetwork(self.graph, every, period if net.delay is None else net.delay, net.drop_probability,
+                                net.seed, net.age_limit, drops)
 
 
 def assemble(s: Scenario) -> Assembly:

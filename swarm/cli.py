@@ -24,7 +24,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     from swarm.assembly import assemble
     from swarm.sim.run import run_simulation
 
-    asm = assemble(load_scenario(args.scenario, args.overrides))
+    scenario = load_scenario(args.scenario, args.overrides)
+    asm = assemble(scenario.as_paper_law() if args.paper_law else scenario)
     out = args.out or Path("runs") / asm.scenario.name.replace("/", "_")
 
     def progress(t: float, x: np.ndarray) -> None:
@@ -38,7 +39,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
               f"{asm.scenario.simulation.duration:g} s)")
     metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots)
     keys = ("safe", "min_h", "collided_agents", "final_formation_error", "final_equilibrium_error",
-            "settle_time_5pct", "min_interagent_distance", "qp_solves", "qp_infeasible", "diverged", "wall_time_s")
+            "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
+            "diverged", "wall_time_s")
     print(json.dumps({k: metrics[k] for k in keys}, indent=2))
     print(f"wrote {out}/metrics.json, timeseries.npz" + ("" if args.no_plots else ", trajectories.png, barrier.png, formation_error.png"))
     return 0
@@ -72,6 +74,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from swarm.sim.compare import compare, markdown_table
+
+    print(markdown_table(compare(args.scenarios)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="swarm", description="Safe and stable formation control for vehicle swarms.")
@@ -81,12 +90,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_args(p)
     p.add_argument("--out", type=Path, help="output directory (default runs/<scenario name>)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--paper-law", action="store_true",
+                   help="fly the scenario with the paper's law and nothing added (see README)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_sim)
 
     p = sub.add_parser("design", help="print the gain design of a scenario and every condition checked")
     _add_scenario_args(p)
     p.set_defaults(func=_cmd_design)
+
+    p = sub.add_parser("compare", help="fly scenarios with their own law and with the paper's, print a table")
+    p.add_argument("scenarios", type=Path, nargs="+", help="scenario TOML files")
+    p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("bench", help="benchmarks")
     bench = p.add_subparsers(dest="target", required=True)

@@ -44,6 +44,8 @@ def compute_metrics(
     qp_infeasible: dict[int, int],
     diverged: bool,
     reference_equilibrium: np.ndarray,
+    input_matrix: np.ndarray,
+    safety_radius: float | None,
 ) -> dict[str, Any]:
     """The metrics dictionary.
 
@@ -63,6 +65,10 @@ def compute_metrics(
     diverged : bool
     reference_equilibrium : ndarray, shape (N, n)
         Equilibrium of the unfiltered reference model (x* for the default law).
+    input_matrix : ndarray, shape (n, m)
+        B, so that the commanded velocity is B u.
+    safety_radius : float or None
+        Inter-agent safety radius (m); when given, ``safe`` also needs every distance above it.
     """
     ids = [int(i) for i in series.ids]
     t = np.append(series.t, final_t)
@@ -71,8 +77,10 @@ def compute_metrics(
     per_agent = {str(i): (float(min_h[a].min()) if has_obstacles else None) for a, i in enumerate(ids)}
     min_all = float(min_h.min()) if has_obstacles else None
     collided = [i for a, i in enumerate(ids) if has_obstacles and min_h[a].min() < 0]
+    spacing_ok = safety_radius is None or not np.isfinite(min_distance) or min_distance >= safety_radius
+    speeds = np.linalg.norm(series.u @ input_matrix.T, axis=-1)
     return {
-        "safe": bool(not diverged and not collided),
+        "safe": bool(not diverged and not collided and spacing_ok),
         "min_h": min_all,
         "min_h_per_agent": per_agent,
         "collided_agents": collided,
@@ -81,7 +89,9 @@ def compute_metrics(
         "settle_time_5pct": settle_time(t, err, 0.05),
         "settle_time_1pct": settle_time(t, err, 0.01),
         "min_interagent_distance": float(min_distance) if np.isfinite(min_distance) else None,
+        "safety_radius": safety_radius,
         "max_abs_u": float(np.abs(series.u).max()) if series.u.size else 0.0,
+        "max_command_speed": float(speeds.max()) if speeds.size else 0.0,
         "qp_solves": int(sum(qp_solves.values())),
         "qp_infeasible": int(sum(qp_infeasible.values())),
         "diverged": bool(diverged),

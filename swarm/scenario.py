@@ -56,12 +56,30 @@ class OmegaSpec(_Strict):
         return Omega(self.kind, self.frequency)
 
 
+class GustSpec(_Strict):
+    amplitude: list[float]
+    period: float = Field(gt=0.0)
+
+
+class CopterSpec(_Strict):
+    """Velocity tracking of a multicopter: acceleration- and jerk-limited, plus wind (m/s)."""
+
+    accel_limit: float = Field(2.5, gt=0.0)
+    jerk_limit: float = Field(5.0, gt=0.0)
+    velocity_gain: float = Field(1.4, gt=0.0)
+    accel_gain: float = Field(4.0, gt=0.0)
+    wind: list[float] | None = None
+    gust: GustSpec | None = None
+
+
 class PlantSpec(_Strict):
+    model: Literal["linear", "copter"] = "linear"
     A: Matrix
     B: Matrix
     Lambda: Matrix
     Xi: Matrix = 0.0
     omega: OmegaSpec = OmegaSpec()
+    copter: CopterSpec = CopterSpec()
 
 
 class EstimateSpec(_Strict):
@@ -78,12 +96,22 @@ class ReferenceSpec(_Strict):
     feedback: float = Field(0.0, ge=0.0)
 
 
+class BoundsSpec(_Strict):
+    theta1: tuple[float, float] | None = None
+    theta2: tuple[float, float] | None = None
+    theta3: tuple[float, float] | None = None
+    theta4: tuple[float, float] | None = None
+
+
 class AdaptationSpec(_Strict):
     enabled: bool = True
     Gamma1: Matrix
     Gamma2: Matrix
     Gamma3: Matrix
     Gamma4: Matrix | None = None
+    normalise: bool = False
+    m0: float = Field(1.0, gt=0.0)
+    bounds: BoundsSpec | None = None
 
 
 class ScheduleUpsilon(_Strict):
@@ -116,6 +144,36 @@ class FilterSpec(_Strict):
     alpha0: float = Field(gt=0.0)
     upsilon: Annotated[Union[ScheduleUpsilon, EtaBarUpsilon], Field(discriminator="mode")]
     tube: float = Field(0.0, ge=0.0)
+    constraint: Literal["continuous", "sampled"] = "sampled"
+
+
+class InteragentSpec(_Strict):
+    safety_radius: float = Field(gt=0.0)
+    margin: float = Field(0.0, ge=0.0)
+    sensing_radius: float = Field(gt=0.0)
+    alpha: float = Field(gt=0.0)
+    responsibility: float = Field(0.5, gt=0.0, le=1.0)
+    use_velocity: bool = False
+
+
+class LimitsSpec(_Strict):
+    speed: float | None = Field(None, gt=0.0)
+    accel: float | None = Field(None, gt=0.0)
+
+
+class NetworkSpec(_Strict):
+    neighbour_rate: float | None = Field(None, gt=0.0)
+    delay: float | None = Field(None, ge=0.0)
+    drop_probability: float = Field(0.0, ge=0.0, lt=1.0)
+    seed: int = 0
+    age_limit: float | None = Field(None, gt=0.0)
+
+
+class LinkDropSpec(_Strict):
+    kind: Literal["link_drop"] = "link_drop"
+    edge: tuple[int, int]
+    start: float = Field(ge=0.0)
+    duration: float | None = Field(None, gt=0.0)
 
 
 class CircleSpec(_Strict):
@@ -166,6 +224,10 @@ class Scenario(_Strict):
     obstacles: list[ObstacleSpec] = []
     simulation: SimulationSpec
     controller: ControllerSpec = ControllerSpec()
+    interagent: InteragentSpec | None = None
+    limits: LimitsSpec = LimitsSpec()
+    network: NetworkSpec = NetworkSpec()
+    faults: list[LinkDropSpec] = []
 
     @property
     def n(self) -> int:
@@ -193,6 +255,23 @@ class Scenario(_Strict):
         """A scalar becomes value * I (rows x cols); a nested list is taken as is."""
         arr = np.asarray(value, dtype=float)
         return float(arr) * np.eye(rows, cols) if arr.ndim == 0 else arr
+
+    def as_paper_law(self) -> Scenario:
+        """The same scenario flown with the paper's law and nothing added (for comparisons).
+
+        Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
+        reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
+        inter-agent barrier and no input limits.  Plant, estimates, gains, obstacles, rates and
+        network stay as they are.
+        """
+        return self.model_copy(update={
+            "controller": ControllerSpec(law="paper"),
+            "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
+            "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2"}),
+            "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0}),
+            "interagent": None,
+            "limits": LimitsSpec(),
+        })
 
     @model_validator(mode="after")
     def _cross_check(self) -> Scenario:
@@ -298,6 +377,22 @@ def _cross_problems(s: Scenario) -> list[str]:
                 out.append(f"obstacles[{k}].semi_axes: every semi-axis must be > 0")
             if ob.angle_deg != 0.0 and n != 2:
                 out.append(f"obstacles[{k}].angle_deg: a rotation angle is defined only for n = 2")
+    edge_set = {tuple(sorted(e)) for e in s.graph.edges}
+    for k, fault in enumerate(s.faults):
+        if tuple(sorted(fault.edge)) not in edge_set:
+            out.append(f"faults[{k}].edge: {list(fault.edge)} is not an edge of graph.edges")
+    if s.plant.model == "copter":
+        if m != n or not np.allclose(s.matrix(s.plant.B, n, m), np.eye(n)) or np.any(s.matrix(s.plant.A, n, n)):
+            out.append("plant.model: the copter model is a velocity-commanded vehicle: it needs A = 0 and B = I")
+        wind = s.plant.copter.wind
+        if wind is not None and len(wind) != n:
+            out.append(f"plant.copter.wind: expected {n} values, got {len(wind)}")
+        if s.plant.copter.gust is not None and len(s.plant.copter.gust.amplitude) != n:
+            out.append(f"plant.copter.gust.amplitude: expected {n} values, got {len(s.plant.copter.gust.amplitude)}")
+    if s.network.neighbour_rate is not None:
+        ratio = (1.0 / s.network.neighbour_rate) / s.control_period
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            out.append("network.neighbour_rate: its period must be a whole number (>= 1) of control periods")
     steps = s.control_period / s.simulation.dt
     if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
         out.append(f"simulation.control_rate: the period 1/rate = {s.control_period:.6g} s must be a whole "

@@ -8,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.barriers import BarrierField, Circles
-from swarm.control.gcbf import obstacle_rows
+from swarm.control.gcbf import barrier_rows
 from swarm.control.qp_filter import GcbfFilter
 from swarm.control.reference_model import ReferenceModel
 
@@ -30,7 +30,7 @@ def test_filtered_delta_satisfies_the_barrier_condition(seed):
     x, r, coupling = z + rng.normal(size=2) * 0.1, rng.normal(size=2), rng.normal(size=2) * 3
     alpha0, upsilon = 15.0, np.full(3, 0.5)
     drift0 = ref.drift_without_delta(z, x, r, coupling)
-    g_mat, g_vec = obstacle_rows(FIELD.value(z), FIELD.gradient(z), drift0, ref.b_theta, alpha0, upsilon)
+    g_mat, g_vec = barrier_rows(FIELD.value(z), FIELD.gradient(z), drift0, ref.b_theta, alpha0, upsilon)
     res = GcbfFilter(2).solve(rng.normal(size=2) * 4, g_mat, g_vec)
     z_dot = drift0 - ref.b_theta @ res.delta
     lhs = FIELD.gradient(z) @ z_dot

@@ -1,4 +1,13 @@
-"""Gradient adaptive laws theta_k' = -Gamma_k Omega phi_k^T (eqs. adaptation, theta_dot_2_mod)."""
+"""Gradient adaptive laws theta_k' = -Gamma_k Omega phi_k^T (eqs. adaptation, theta_dot_2_mod).
+
+Two optional robustifications make the law usable at real sampling rates (DESIGN, README):
+
+- normalisation: theta' = -Gamma Omega phi^T / (1 + phi^T phi / m0^2), which bounds the step the
+  law can take in one control period whatever the size of the regressor (absolute positions of
+  ~10 m make the unnormalised law diverge when stepped at 20-50 Hz);
+- box projection: after each step every entry of theta_k is kept in [lo_k, hi_k], assumed bounds
+  on the ideal parameters (Remark 5), so that theta stays bounded whatever the data.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +18,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class AdaptiveLaw:
-    """Gradient law for the stacked parameter matrix theta = [theta_1 ... theta_k] (m, q).
+    """Euler-stepped gradient law for the stacked parameter matrix theta = [theta_1 ... theta_k] (m, q).
 
     Attributes
     ----------
@@ -19,21 +28,46 @@ class AdaptiveLaw:
         Columns of each theta_k (n, n, p[, n]).
     omega_map : ndarray, shape (m, n)
         sign(Lambda) B^T P, so that Omega = omega_map (x - z).
+    normaliser : float or None
+        m0 of the normalised law (units of the regressor); None for the plain gradient law.
+    bounds : tuple of (float, float) or None
+        Per-block element bounds (lo, hi) of the box projection, or None for no projection.
     """
 
     gains: tuple[np.ndarray, ...]
     block_sizes: tuple[int, ...]
     omega_map: np.ndarray
+    normaliser: float | None = None
+    bounds: tuple[tuple[float, float], ...] | None = None
     _stacked: np.ndarray = field(init=False, repr=False)
     _column_block: np.ndarray = field(init=False, repr=False)
+    _lower: np.ndarray | None = field(init=False, repr=False)
+    _upper: np.ndarray | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_stacked", np.vstack(self.gains))
         object.__setattr__(self, "_column_block", np.repeat(np.arange(len(self.gains)), self.block_sizes))
+        lower = upper = None
+        if self.bounds is not None:
+            lower = np.array([self.bounds[b][0] for b in self._column_block])
+            upper = np.array([self.bounds[b][1] for b in self._column_block])
+        object.__setattr__(self, "_lower", lower)
+        object.__setattr__(self, "_upper", upper)
 
     def rate(self, error: np.ndarray, regressor: np.ndarray) -> np.ndarray:
         """theta' for tracking error e = x - z (n,) and regressor phi (q,), shape (m, q)."""
         omega = self.omega_map @ error
         m = omega.size
         scaled = (self._stacked @ omega).reshape(len(self.gains), m)
-        return -scaled[self._column_block].T * regressor
+        out = -scaled[self._column_block].T * regressor
+        if self.normaliser is not None:
+            out /= 1.0 + float(regressor @ regressor) / self.normaliser**2
+        return out
+
+    def step(self, theta: np.ndarray, error: np.ndarray, regressor: np.ndarray, period: float) -> tuple[np.ndarray, bool]:
+        """theta after one Euler step of ``period`` seconds, projected; and whether projection acted."""
+        new = theta + period * self.rate(error, regressor)
+        if self._lower is None or self._upper is None:
+            return new, False
+        clipped = np.clip(new, self._lower, self._upper)
+        return clipped, bool(np.any(clipped != new))

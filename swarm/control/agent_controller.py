@@ -1,7 +1,8 @@
 """One agent's controller: graph reference model, adaptive law and QP-GCBF filter.
 
-Pure computation: the caller supplies the agent's own state and the latest usable data of its
-neighbours; the same object runs inside the single-process simulator and the agent process.
+Pure computation: the caller supplies the agent's own state, the latest usable data of its graph
+neighbours and what it senses of other agents; the same object runs inside the single-process
+simulator and the agent process.
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.barriers import BarrierField
-from swarm.control.gcbf import obstacle_rows
-from swarm.control.qp_filter import FilterStatus, GcbfFilter
+from swarm.control.gcbf import barrier_rows
+from swarm.control.input_limits import inner_polytope, velocity_rows
+from swarm.control.qp_filter import INPUT_LIMIT, OBSTACLE, OTHER_AGENT, FilterStatus, GcbfFilter
 from swarm.control.reference_model import ReferenceModel
 from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
@@ -23,10 +25,59 @@ from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuff
 
 @dataclass(slots=True)
 class NeighbourData:
-    """What agent i uses of neighbour j: plant state x_j and reference state z_j, shape (n,) each (m)."""
+    """What agent i uses of graph neighbour j: plant state x_j and reference state z_j, shape (n,) (m)."""
 
     x: np.ndarray
     z: np.ndarray
+
+
+@dataclass(slots=True)
+class SensedAgent:
+    """Another agent within sensing range: position (n,) in m and velocity (n,) in m/s."""
+
+    x: np.ndarray
+    v: np.ndarray
+
+
+@dataclass(frozen=True)
+class PairSafety:
+    """Inter-agent barrier h_ij = ||z_i - x_j||^2 - D^2 against every agent within ``sensing_radius``.
+
+    Attributes
+    ----------
+    distance : float
+        D = safety radius + tracking margin (m).
+    sensing_radius : float
+        Agents farther than this (m) are ignored.
+    alpha : float
+        Class-K gain of the pair condition (1/s).
+    responsibility : float
+        Share of the decay rate agent i takes on (0.5: each of the two agents does half).
+    use_velocity : bool
+        Account for the other agent's velocity (its motion over the step is subtracted).
+    """
+
+    distance: float
+    sensing_radius: float
+    alpha: float
+    responsibility: float = 0.5
+    use_velocity: bool = False
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Limits on the commanded velocity B u (None: no limit).
+
+    Attributes
+    ----------
+    speed : float or None
+        ||B u|| <= speed (m/s), as QP rows and, as a last backstop, a clip.
+    accel : float or None
+        ||B u_k - B u_{k-1}|| <= accel * T (m/s^2), as QP rows.
+    """
+
+    speed: float | None = None
+    accel: float | None = None
 
 
 @dataclass(frozen=True)
@@ -41,7 +92,8 @@ class ControllerSettings:
     neighbour_targets : Mapping[int, ndarray]
         x*_j of every graph neighbour (m).
     law : {"paper", "default"}
-        ``default`` adds the reference command r = x*_i and its parameter block theta_4.
+        ``default`` adds the reference command r = x*_i with its parameter block theta_4 and uses
+        the regressor x - x*_i in place of x.
     reference : ReferenceModel
     adaptive_law : AdaptiveLaw
     adaptation : bool
@@ -51,10 +103,14 @@ class ControllerSettings:
     barriers : BarrierField
         Obstacles as the filter sees them (inflated by any tube margin).
     filter_enabled : bool
+    constraint : {"continuous", "sampled"}
+        The barrier condition on z' (paper) or on the held step z_{k+1} - z_k (see ``gcbf``).
     alpha0 : float
-        Class-K gain of the barrier constraint (1/s).
+        Class-K gain of the obstacle condition (1/s).
     buffer : ScheduleBuffer or EtaBarBuffer
         Safety buffer upsilon.
+    pairs : PairSafety or None
+    limits : InputLimits
     """
 
     agent_id: int
@@ -67,8 +123,11 @@ class ControllerSettings:
     omega: Omega
     barriers: BarrierField
     filter_enabled: bool
+    constraint: Literal["continuous", "sampled"]
     alpha0: float
     buffer: ScheduleBuffer | EtaBarBuffer
+    pairs: PairSafety | None = None
+    limits: InputLimits = InputLimits()
 
 
 @dataclass(slots=True)
@@ -86,7 +145,7 @@ class ControlOutput:
     h_z : ndarray, shape (K,)
         Filter barrier values at z.
     status : FilterStatus or None
-        None when the filter is off.
+        None when the filter had no row to enforce.
     """
 
     u: np.ndarray
@@ -106,6 +165,13 @@ class AgentController:
         Initial reference state (normally x_i(t0)).
     theta0 : ndarray, shape (m, q)
         Initial parameter estimate [theta_1 theta_2 theta_3 (theta_4)].
+
+    Attributes
+    ----------
+    clipped_commands : int
+        Steps where the backstop clip of the speed limit acted.
+    projections : int
+        Steps where the parameter projection acted.
     """
 
     def __init__(self, settings: ControllerSettings, z0: np.ndarray, theta0: np.ndarray):
@@ -116,10 +182,15 @@ class AgentController:
         n = self.z.size
         self._last_drift = np.zeros(n)
         self._last_regressor_norm = 0.0
+        self._last_command = np.zeros(n)
         self._zero = np.zeros(n)
         self._target_sums: dict[frozenset[int], np.ndarray] = {}
+        self._polytope = inner_polytope(n)
+        self.clipped_commands = 0
+        self.projections = 0
 
-    def step(self, t: float, x: np.ndarray, neighbours: Mapping[int, NeighbourData]) -> ControlOutput:
+    def step(self, t: float, x: np.ndarray, neighbours: Mapping[int, NeighbourData],
+             sensed: Mapping[int, SensedAgent] | None = None) -> ControlOutput:
         """Advance one control period.
 
         Parameters
@@ -131,10 +202,13 @@ class AgentController:
         neighbours : Mapping[int, NeighbourData]
             Usable data of the graph neighbours; a neighbour missing here counts as a dropped
             link for this step (left out of every sum and of Delta*).
+        sensed : Mapping[int, SensedAgent], optional
+            Other agents (any, not only neighbours) for the inter-agent barrier.
         """
         s = self.settings
         ref = s.reference
         z = self.z
+        n = z.size
         k = len(neighbours)
         sum_x, sum_z = self._zero, self._zero
         for data in neighbours.values():
@@ -143,32 +217,101 @@ class AgentController:
         coupling_x = sum_x - k * x
         coupling_z = sum_z - k * z
         delta_star = self._nominal_delta(neighbours.keys())
-        r = s.target if s.law == "default" else self._zero
+        default_law = s.law == "default"
+        r = s.target if default_law else self._zero
+
+        parts = [x - r if default_law else x, coupling_x, s.omega(x, t)]
+        if default_law:
+            parts.append(r)
+        regressor0 = np.concatenate(parts)  # the regressor at Delta = 0
+        u0 = self.theta @ regressor0
+        theta2 = self.theta[:, n:2 * n]
+        b_mat = ref.b
 
         h_z = s.barriers.value(z)
+        rows, classes = self._rows(t, x, z, r, coupling_z, h_z, u0, theta2, sensed)
         status: FilterStatus | None = None
         delta = delta_star
-        if s.filter_enabled and len(s.barriers):
-            drift0 = ref.drift_without_delta(z, x, r, coupling_z)
-            grad_z = s.barriers.gradient(z)
-            inputs = BufferInputs(t, x, self._last_drift, self._last_regressor_norm)
-            upsilon = s.buffer(inputs, s.barriers, s.alpha0)
-            g_mat, g_vec = obstacle_rows(h_z, grad_z, drift0, ref.b_theta, s.alpha0, upsilon)
-            result = self.filter.solve(delta_star, g_mat, g_vec)
+        if rows is not None:
+            result = self.filter.solve(delta_star, rows[0], rows[1], classes)
             delta, status = result.delta, result.status
-            self._last_drift = drift0 - ref.b_theta @ delta
+        self._last_drift = ref.drift_without_delta(z, x, r, coupling_z) - ref.b_theta @ delta
 
-        xi = coupling_x - delta
-        parts = [x, xi, s.omega(x, t)]
-        if s.law == "default":
-            parts.append(r)
-        regressor = np.concatenate(parts)
-        u = self.theta @ regressor
+        regressor = regressor0.copy()
+        regressor[n:2 * n] -= delta
+        u = u0 - theta2 @ delta
+        u = self._backstop(u, b_mat)
+        self._last_command = b_mat @ u
         self._last_regressor_norm = math.sqrt(float(regressor @ regressor))
         if s.adaptation:
-            self.theta = self.theta + ref.period * s.adaptive_law.rate(x - z, regressor)
+            self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
+            self.projections += projected
         self.z = ref.step(z, x, r, coupling_z, delta)
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status)
+
+    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, r: np.ndarray, coupling_z: np.ndarray, h_z: np.ndarray,
+              u0: np.ndarray, theta2: np.ndarray, sensed: Mapping[int, SensedAgent] | None
+              ) -> tuple[tuple[np.ndarray, np.ndarray] | None, np.ndarray | None]:
+        """Every QP row of this step with its priority class, or (None, None) when there is none."""
+        s = self.settings
+        ref = s.reference
+        sampled = s.constraint == "sampled"
+        if sampled:
+            free, motion_map, scale = ref.free_step(z, x, r, coupling_z) - z, ref.step_map, ref.period
+        else:
+            free, motion_map, scale = ref.drift_without_delta(z, x, r, coupling_z), ref.b_theta, 1.0
+        mats, vecs, classes = [], [], []
+        if s.filter_enabled and len(s.barriers):
+            inputs = BufferInputs(t, x, self._last_drift, self._last_regressor_norm)
+            upsilon = s.buffer(inputs, s.barriers, s.alpha0)
+            g_mat, g_vec = barrier_rows(h_z, s.barriers.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale)
+            mats.append(g_mat), vecs.append(g_vec), classes.append(np.full(len(g_vec), OBSTACLE))
+        if s.filter_enabled and s.pairs is not None and sensed:
+            pair_rows = self._pair_rows(z, sensed, free, motion_map, scale)
+            if pair_rows is not None:
+                mats.append(pair_rows[0]), vecs.append(pair_rows[1]), classes.append(np.full(len(pair_rows[1]), OTHER_AGENT))
+        b_theta2 = ref.b @ theta2
+        b_u0 = ref.b @ u0
+        directions, cscale = self._polytope
+        if s.limits.speed is not None:
+            g_mat, g_vec = velocity_rows(directions, cscale, b_u0, b_theta2, self._zero, s.limits.speed)
+            mats.append(g_mat), vecs.append(g_vec), classes.append(np.full(len(g_vec), INPUT_LIMIT))
+        if s.limits.accel is not None:
+            g_mat, g_vec = velocity_rows(directions, cscale, b_u0, b_theta2, self._last_command, s.limits.accel * ref.period)
+            mats.append(g_mat), vecs.append(g_vec), classes.append(np.full(len(g_vec), INPUT_LIMIT))
+        if not mats:
+            return None, None
+        if len(mats) == 1:
+            return (mats[0], vecs[0]), classes[0]
+        return (np.vstack(mats), np.concatenate(vecs)), np.concatenate(classes)
+
+    def _pair_rows(self, z: np.ndarray, sensed: Mapping[int, SensedAgent], free: np.ndarray, motion_map: np.ndarray,
+                   scale: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Inter-agent rows against every sensed agent within range."""
+        pairs = self.settings.pairs
+        assert pairs is not None
+        near = [a for j, a in sensed.items() if j != self.settings.agent_id
+                and float(np.linalg.norm(a.x - z)) <= pairs.sensing_radius]
+        if not near:
+            return None
+        pos = np.array([a.x for a in near])
+        vel = np.array([a.v for a in near])
+        diff = z - pos
+        h = np.einsum("ki,ki->k", diff, diff) - pairs.distance**2
+        grad = 2.0 * diff
+        carried = np.einsum("ki,ki->k", grad, vel) * scale if pairs.use_velocity else 0.0
+        return barrier_rows(h, grad, free, motion_map, pairs.responsibility * pairs.alpha * scale, carried)
+
+    def _backstop(self, u: np.ndarray, b_mat: np.ndarray) -> np.ndarray:
+        """Scale u so that ||B u|| <= speed limit (counted); the QP rows normally keep it inside."""
+        limit = self.settings.limits.speed
+        if limit is None:
+            return u
+        speed = float(np.linalg.norm(b_mat @ u))
+        if speed <= limit * (1.0 + 1e-9):
+            return u
+        self.clipped_commands += 1
+        return u * (limit / speed)
 
     def _nominal_delta(self, present: Iterable[int]) -> np.ndarray:
         """Delta*_i = sum_j (x*_j - x*_i) over the neighbours present, cached per neighbour set."""

@@ -15,8 +15,8 @@ class MatchingError(ValueError):
 
 @dataclass(frozen=True)
 class MatchingParameters:
-    """theta_k with A + B Lambda theta_1 = A_m, Lambda theta_2 = Theta, Lambda theta_3 = -Xi,
-    B Lambda theta_4 = B_r (the last only for the default law).
+    """theta_k with A + B Lambda theta_1 = A_m, Lambda theta_2 = Theta, Lambda theta_3 = -Xi and,
+    for the default law, whose first regressor is x - r: B Lambda (theta_4 - theta_1) = B_r.
 
     Attributes
     ----------
@@ -56,5 +56,6 @@ def matching_parameters(design: Design, a: np.ndarray, lam: np.ndarray, xi: np.n
     lam_inv = np.linalg.inv(lam)
     blocks = [theta1, lam_inv @ design.theta, -lam_inv @ xi]
     if design.law == "default":
-        blocks.append(lam_inv @ np.linalg.pinv(b) @ design.b_r)
+        # u = theta_1 (x - r) + ... + theta_4 r: theta_4 carries theta_1 r plus the command's own gain.
+        blocks.append(lam_inv @ np.linalg.pinv(b) @ design.b_r + theta1)
     return MatchingParameters(tuple(blocks))

@@ -6,9 +6,13 @@
 The unconstrained minimiser Delta* is returned without a solve when it already satisfies every
 row (it is then the exact optimum).  An infeasible QP falls back to the least-violation problem
 
-    minimise    ||Delta - Delta*||^2 + rho s^2 + rho s,   G Delta - s 1 <= g,  s >= 0
+    minimise    ||Delta - Delta*||^2 + sum_c rho_c (s_c^2 + s_c),
+    subject to  G_c Delta - s_c 1 <= g_c,  s_c >= 0     for each priority class c
 
-which always has a solution: the reference input that violates the worst constraint least.
+which always has a solution.  Rows carry a priority class (obstacles, other agents, input limits)
+whose weights rho_c differ by two orders of magnitude each, so a violation is pushed onto the
+lowest class first: safety against obstacles keeps priority over inter-agent spacing, and both over
+the speed and command-rate limits.
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ import numpy as np
 import piqp
 
 ROW_NORM_FLOOR = 1e-12
-SLACK_WEIGHT = 1e6
+OBSTACLE, OTHER_AGENT, INPUT_LIMIT = 0, 1, 2
+SLACK_WEIGHTS = {OBSTACLE: 1e8, OTHER_AGENT: 1e6, INPUT_LIMIT: 1e4}
 
 
 class FilterStatus(Enum):
@@ -93,7 +98,8 @@ class GcbfFilter:
         self.solves = 0
         self.infeasible = 0
 
-    def solve(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray) -> FilterResult:
+    def solve(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray,
+              classes: np.ndarray | None = None) -> FilterResult:
         """Project ``delta_star`` onto {Delta : G Delta <= g}.
 
         Parameters
@@ -102,10 +108,14 @@ class GcbfFilter:
             Nominal reference input Delta*.
         g_mat : ndarray, shape (K, n)
         g_vec : ndarray, shape (K,)
+        classes : ndarray of int, shape (K,), optional
+            Priority class of each row (OBSTACLE, OTHER_AGENT, INPUT_LIMIT); all OBSTACLE if omitted.
         """
         g_mat, g_vec, degenerate = normalise_rows(g_mat, g_vec)
+        if classes is None:
+            classes = np.zeros(g_vec.size, dtype=int)
         if (degenerate & (g_vec < 0)).any():
-            return self._fallback(delta_star, g_mat, g_vec)
+            return self._fallback(delta_star, g_mat, g_vec, classes)
         if (g_mat @ delta_star <= g_vec).all():
             return FilterResult(delta_star.copy(), FilterStatus.INACTIVE, 0.0)
         self.solves += 1
@@ -120,18 +130,24 @@ class GcbfFilter:
         if status == piqp.PIQP_SOLVED:
             delta = np.array(self._solver.result.x)
             return FilterResult(delta, FilterStatus.SOLVED, _violation(g_mat, g_vec, delta))
-        return self._fallback(delta_star, g_mat, g_vec)
+        return self._fallback(delta_star, g_mat, g_vec, classes)
 
-    def _fallback(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray) -> FilterResult:
-        """Least-violation input when the constraints cannot all hold."""
+    def _fallback(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray, classes: np.ndarray) -> FilterResult:
+        """Least-violation input, by priority class, when the constraints cannot all hold."""
         self.infeasible += 1
         n = self.n
-        hess = np.zeros((n + 1, n + 1))
+        present = sorted(set(int(c) for c in classes))
+        slots = {c: k for k, c in enumerate(present)}
+        weights = np.array([SLACK_WEIGHTS[c] for c in present])
+        size = n + len(present)
+        hess = np.zeros((size, size))
         hess[:n, :n] = self._hess
-        hess[n, n] = 2.0 * SLACK_WEIGHT
-        cost = np.append(-2.0 * delta_star, SLACK_WEIGHT)
-        g_ext = np.hstack([g_mat, -np.ones((g_mat.shape[0], 1))])
-        x_lb = np.append(np.full(n, -np.inf), 0.0)
+        hess[n:, n:] = np.diag(2.0 * weights)
+        cost = np.concatenate([-2.0 * delta_star, weights])
+        g_ext = np.zeros((g_mat.shape[0], size))
+        g_ext[:, :n] = g_mat
+        g_ext[np.arange(g_mat.shape[0]), n + np.array([slots[int(c)] for c in classes], dtype=int)] = -1.0
+        x_lb = np.concatenate([np.full(n, -np.inf), np.zeros(len(present))])
         solver = _new_solver()
         solver.setup(P=hess, c=cost, G=g_ext, h_u=g_vec, x_l=x_lb)
         solver.solve()

@@ -39,6 +39,7 @@ class ReferenceModel:
     phi: np.ndarray = field(init=False, repr=False)
     psi: np.ndarray = field(init=False, repr=False)
     b_theta: np.ndarray = field(init=False, repr=False)
+    step_map: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.a_m.shape[0]
@@ -50,13 +51,14 @@ class ReferenceModel:
         object.__setattr__(self, "phi", ex[:n, :n])
         object.__setattr__(self, "psi", ex[:n, n:])
         object.__setattr__(self, "b_theta", self.b @ self.theta)
+        object.__setattr__(self, "step_map", self.psi @ self.b_theta)
 
     def drift_without_delta(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
         """z' at Delta = 0 (n,): A_m z + B Theta coupling + B_r r + l (x - z); z' = this - B Theta Delta."""
         return self.a_m @ z + self.b_theta @ coupling + self.b_r @ r + self.feedback * (x - z)
 
-    def step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray, delta: np.ndarray) -> np.ndarray:
-        """z after one period with every input held (n,).
+    def free_step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
+        """z after one held period at Delta = 0 (n,); z_{k+1}(Delta) = this - step_map Delta.
 
         Parameters
         ----------
@@ -64,8 +66,9 @@ class ReferenceModel:
             Reference state, plant state and reference command (m).
         coupling : ndarray, shape (n,)
             sum_j (z_j - z_i) over the neighbours whose data is in use (m).
-        delta : ndarray, shape (n,)
-            Reference input Delta (m).
         """
-        w = self.b_theta @ (coupling - delta) + self.b_r @ r + self.feedback * x
-        return self.phi @ z + self.psi @ w
+        return self.phi @ z + self.psi @ (self.b_theta @ coupling + self.b_r @ r + self.feedback * x)
+
+    def step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """z after one period with every input held, for reference input Delta (n,) in metres."""
+        return self.free_step(z, x, r, coupling) - self.step_map @ delta

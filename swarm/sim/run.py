@@ -21,8 +21,14 @@ def metrics_of(asm: Assembly, result: SimResult) -> dict[str, Any]:
         result.series, result.final_t, result.final_x, result.monitor.min_h, result.monitor.min_distance,
         {i: c.filter.solves for i, c in result.controllers.items()},
         {i: c.filter.infeasible for i, c in result.controllers.items()},
-        result.diverged, reference_equilibrium(asm.design, asm.graph, asm.targets),
+        result.diverged, reference_equilibrium(asm.design, asm.graph, asm.targets), asm.design.b,
+        None if asm.scenario.interagent is None else asm.scenario.interagent.safety_radius,
     )
+    metrics["commands_clipped"] = sum(c.clipped_commands for c in result.controllers.values())
+    metrics["parameter_projections"] = sum(c.projections for c in result.controllers.values())
+    links = result.links
+    metrics["neighbour_messages"] = {"sent": links.sent, "lost": links.lost, "blocked": links.blocked,
+                                     "stale_uses": links.stale_uses}
     metrics["scenario"] = asm.scenario.name
     metrics["law"] = asm.scenario.controller.law
     metrics["wall_time_s"] = result.wall_s

@@ -1,7 +1,9 @@
 """Single-process simulation: RK4 plant at dt, every agent's controller at its period with zero-order hold.
 
-Neighbour data reaches an agent one control period after it was produced, as in the networked
-runtime: at tick k agent i uses (x_j, z_j) that agent j published at tick k - 1 (none at k = 0).
+Own telemetry (x_i) is sampled at each control tick and the command u_i is held until the next.
+Neighbour data goes through :class:`~swarm.sim.network.NeighbourNetwork` (default: one control
+period late, no loss, as in the networked runtime).  Other agents' positions and velocities for the
+inter-agent barrier are sensed one period late as well, from every agent, not only neighbours.
 """
 
 from __future__ import annotations
@@ -13,8 +15,9 @@ from typing import Callable
 import numpy as np
 
 from swarm.assembly import Assembly
-from swarm.control.agent_controller import AgentController, NeighbourData
+from swarm.control.agent_controller import AgentController, NeighbourData, SensedAgent
 from swarm.control.qp_filter import FilterStatus
+from swarm.sim.network import LinkCounters
 from swarm.sim.safety_monitor import SafetyMonitor
 from swarm.sim.timeseries import STATUS_CODES, TimeSeries
 from sim_plant.integrator import rk4_step
@@ -30,13 +33,14 @@ class SimResult:
     ----------
     series : TimeSeries
     final_x : ndarray, shape (N, n)
-        Plant state at the end (m).
+        Measured state at the end (m).
     final_t : float
         Time reached (s); less than the duration when the run diverged.
     monitor : SafetyMonitor
         Minima over every plant step.
     diverged : bool
     controllers : dict[int, AgentController]
+    links : LinkCounters
     wall_s : float
         Wall-clock time of the loop (s).
     """
@@ -47,6 +51,7 @@ class SimResult:
     monitor: SafetyMonitor
     diverged: bool
     controllers: dict[int, AgentController]
+    links: LinkCounters
     wall_s: float
 
 
@@ -65,13 +70,17 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     ticks = int(round(s.simulation.duration / period))
     ids = asm.ids
     controllers = {i: asm.controller(i) for i in ids}
+    network = asm.network()
+    sensing = s.interagent is not None
     q = controllers[ids[0]].theta.shape[1]
     series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
     monitor = SafetyMonitor(asm.barriers, len(ids))
-    x = asm.x0.copy()
+    plant = asm.plant
+    state = plant.initial_state(asm.x0)
+    x = plant.measured(state).copy()
     h = monitor.observe(x)
-    published: dict[int, NeighbourData] = {}
-    neighbours = {i: asm.graph.neighbours(i) for i in ids}
+    sensed_prev: dict[int, SensedAgent] = {}
+    x_prev = x.copy()
     u = np.zeros((len(ids), s.m))
     diverged = False
     next_report = 1.0
@@ -82,19 +91,24 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
         t = k * period
         outputs = []
         for a, i in enumerate(ids):
-            view = {j: published[j] for j in neighbours[i] if j in published}
             series.theta[k, a] = controllers[i].theta
-            out = controllers[i].step(t, x[a], view)
+            out = controllers[i].step(t, x[a], network.view(t, i), sensed_prev if sensing else None)
             outputs.append(out)
             u[a] = out.u
             series.z[k, a] = out.z
             series.delta[k, a] = out.delta
             series.status[k, a] = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
-        published = {i: NeighbourData(x[a].copy(), outputs[a].z) for a, i in enumerate(ids)}
+        for a, i in enumerate(ids):
+            network.publish(k, t, i, NeighbourData(x[a].copy(), outputs[a].z))
+        if sensing:
+            velocity = (x - x_prev) / period
+            sensed_prev = {i: SensedAgent(x[a].copy(), velocity[a].copy()) for a, i in enumerate(ids)}
         series.t[k], series.x[k], series.u[k], series.h[k] = t, x, u, h
+        x_prev = x.copy()
         for sub in range(substeps):
-            x = rk4_step(asm.plant, t + sub * dt, x, u, dt)
-            h = monitor.observe(x)
+            state = rk4_step(plant, t + sub * dt, state, u, dt)
+            h = monitor.observe(plant.measured(state))
+        x = plant.measured(state).copy()
         t = (k + 1) * period
         if not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_LIMIT:
             diverged = True
@@ -103,5 +117,4 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
             progress(t, x)
             next_report += 1.0
     wall = time.perf_counter() - start
-    done = k + 1
-    return SimResult(series.truncated(done), x, t, monitor, diverged, controllers, wall)
+    return SimResult(series.truncated(k + 1), x, t, monitor, diverged, controllers, network.counters, wall)

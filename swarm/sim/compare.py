@@ -1,0 +1,37 @@
+"""``swarm compare``: every scenario flown with its own law and with the paper's law, as a table."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from swarm.assembly import assemble
+from swarm.scenario import load_scenario
+from swarm.sim.run import metrics_of
+from swarm.sim.simulator import simulate
+
+
+def compare(paths: list[Path]) -> list[dict[str, Any]]:
+    """Metrics of each scenario under its own law and under :meth:`Scenario.as_paper_law`."""
+    rows = []
+    for path in paths:
+        scenario = load_scenario(path)
+        for label, variant in (("paper", scenario.as_paper_law()), (scenario.controller.law, scenario)):
+            asm = assemble(variant)
+            rows.append({"scenario": scenario.name, "law": label, **metrics_of(asm, simulate(asm))})
+    return rows
+
+
+def _fmt(value: float | None, digits: int) -> str:
+    return "—" if value is None else f"{value:.{digits}f}"
+
+
+def markdown_table(rows: list[dict[str, Any]]) -> str:
+    """One line per run: safe, min h, min inter-agent distance, final error, max command speed."""
+    lines = ["| scenario | law | safe | min h | min distance (m) | final error (m) | max command speed (m/s) | infeasible QPs |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        safe = "diverged" if r["diverged"] else ("yes" if r["safe"] else "**no**")
+        lines.append(f"| {r['scenario']} | {r['law']} | {safe} | {_fmt(r['min_h'], 3)} | {_fmt(r['min_interagent_distance'], 2)} "
+                     f"| {r['final_formation_error']:.3g} | {r['max_command_speed']:.3g} | {r['qp_infeasible']} |")
+    return "\n".join(lines)
