@@ -106,7 +106,7 @@ def _adaptive_law(s: Scenario, design: Design) -> AdaptiveLaw:
 
 def _pairs(s: Scenario) -> PairSafety | None:
     spec = s.interagent
-    if spec is None:
+    if spec is None or not spec.enabled:
         return None
     return PairSafety(spec.safety_radius + spec.margin, spec.sensing_radius, spec.alpha, spec.responsibility, spec.use_velocity)
 

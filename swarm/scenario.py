@@ -148,6 +148,7 @@ class FilterSpec(_Strict):
 
 
 class InteragentSpec(_Strict):
+    enabled: bool = True
     safety_radius: float = Field(gt=0.0)
     margin: float = Field(0.0, ge=0.0)
     sensing_radius: float = Field(gt=0.0)
@@ -261,15 +262,15 @@ class Scenario(_Strict):
 
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
         reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
-        inter-agent barrier and no input limits.  Plant, estimates, gains, obstacles, rates and
-        network stay as they are.
+        inter-agent barrier (its safety radius still judges the run) and no input limits.  Plant,
+        estimates, gains, obstacles, rates and network stay as they are.
         """
         return self.model_copy(update={
             "controller": ControllerSpec(law="paper"),
             "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
             "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2"}),
             "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0}),
-            "interagent": None,
+            "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
             "limits": LimitsSpec(),
         })
 

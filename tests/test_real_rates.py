@@ -1,0 +1,84 @@
+"""Past the paper: the default law at real rates, with delay, loss, link faults, copters, mixed plants."""
+
+import pytest
+
+from swarm.assembly import assemble
+from swarm.scenario import load_scenario
+from swarm.sim.run import metrics_of
+from swarm.sim.simulator import simulate
+
+from conftest import SCENARIOS
+
+
+def run(name: str, paper: bool = False, overrides: tuple[str, ...] = ()) -> dict:
+    scenario = load_scenario(SCENARIOS / f"{name}.toml", list(overrides))
+    asm = assemble(scenario.as_paper_law() if paper else scenario)
+    return metrics_of(asm, simulate(asm))
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
+@pytest.mark.parametrize("name, bound", [("rates/ring_50hz", 0.05), ("rates/line_50hz", 0.05), ("rates/ring_20hz_lossy", 0.1)])
+def test_sampled_control_is_safe_and_converges(name, bound):
+    m = run(name)
+    assert m["safe"] and m["qp_infeasible"] == 0
+    assert m["final_formation_error"] < bound
+    assert m["max_command_speed"] <= 5.0 + 1e-6
+    assert m["min_interagent_distance"] >= m["safety_radius"]
+    if "lossy" in name:
+        sent = m["neighbour_messages"]["sent"]
+        assert 0.17 < m["neighbour_messages"]["lost"] / sent < 0.23
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize("name", ["rates/ring_50hz", "rates/ring_20hz_lossy"])
+def test_paper_law_fails_at_these_rates(name):
+    m = run(name, paper=True)
+    assert m["diverged"] and not m["safe"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
+def test_line_split_keeps_agents_apart():
+    m = run("rates/line_split")
+    assert m["safe"] and not m["collided_agents"]
+    assert m["min_interagent_distance"] >= m["safety_radius"]
+    assert m["neighbour_messages"]["blocked"] > 0
+    # Each half stays anchored to its own targets.
+    assert m["final_formation_error"] < 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
+def test_line_split_with_the_paper_law_makes_the_halves_meet():
+    m = run("rates/line_split", paper=True, overrides=("simulation.control_rate=1000",))
+    assert not m["diverged"]
+    assert m["min_interagent_distance"] < 0.01 and not m["safe"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
+def test_link_blip_recovers():
+    m = run("rates/ring_link_blip")
+    assert m["safe"]
+    assert m["final_formation_error"] < 0.05
+    assert m["neighbour_messages"]["stale_uses"] > 0  # the age limit dropped the dead link
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(300)
+def test_copters_are_safe_and_reach_the_formation():
+    m = run("copter_4")
+    assert m["safe"] and not m["collided_agents"]
+    assert m["min_interagent_distance"] >= m["safety_radius"]
+    assert m["max_command_speed"] <= 5.0 + 1e-6
+    assert m["final_formation_error"] < 0.2
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
+def test_heterogeneous_swarm_is_safe_and_converges():
+    m = run("hetero_6")
+    assert m["safe"]
+    assert m["min_interagent_distance"] >= m["safety_radius"]
+    assert m["final_formation_error"] < 0.05
