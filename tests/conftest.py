@@ -17,3 +17,15 @@ settings.load_profile("ci")
 @pytest.fixture
 def scenarios() -> Path:
     return SCENARIOS
+
+
+def run_metrics(name: str, paper: bool = False, overrides: tuple[str, ...] = ()) -> dict:
+    """Simulate ``deploy/scenarios/<name>.toml`` (optionally with the paper's law) and return its metrics."""
+    from swarm.assembly import assemble
+    from swarm.scenario import load_scenario
+    from swarm.sim.run import metrics_of
+    from swarm.sim.simulator import simulate
+
+    scenario = load_scenario(SCENARIOS / f"{name}.toml", list(overrides))
+    asm = assemble(scenario.as_paper_law() if paper else scenario)
+    return metrics_of(asm, simulate(asm))

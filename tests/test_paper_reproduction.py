@@ -3,17 +3,7 @@
 import numpy as np
 import pytest
 
-from swarm.assembly import assemble
-from swarm.scenario import load_scenario
-from swarm.sim.run import metrics_of
-from swarm.sim.simulator import simulate
-
-from conftest import SCENARIOS
-
-
-def run(name: str) -> dict:
-    asm = assemble(load_scenario(SCENARIOS / f"{name}.toml"))
-    return metrics_of(asm, simulate(asm))
+from conftest import run_metrics as run
 
 
 @pytest.mark.slow
@@ -70,10 +60,8 @@ def test_offset_formation_with_default_law():
 @pytest.mark.slow
 @pytest.mark.timeout(200)
 def test_eta_bar_buffer_with_distance_barriers_is_safe():
-    overrides = ['filter.upsilon={mode="eta_bar", T_hat=5.0, eps_e=0.02, eps_u=0.05, C_theta=3.8, C_Lambda=1.0, A_bar=0.25, C_e=0.0}']
-    overrides += [f"obstacles.{k}.form=distance" for k in range(3)]
-    asm = assemble(load_scenario(SCENARIOS / "paper" / "ring_adaptive_filter.toml", overrides))
-    m = metrics_of(asm, simulate(asm))
+    overrides = ('filter.upsilon={mode="eta_bar", T_hat=5.0, eps_e=0.02, eps_u=0.05, C_theta=3.8, C_Lambda=1.0, A_bar=0.25, C_e=0.0}',)
+    m = run("paper/ring_adaptive_filter", overrides=overrides + tuple(f"obstacles.{k}.form=distance" for k in range(3)))
     assert m["safe"] and not m["diverged"]
     assert m["min_h"] > 0.1  # metres of clearance: more conservative than the schedule's
     assert m["final_equilibrium_error"] < 0.01

@@ -2,18 +2,7 @@
 
 import pytest
 
-from swarm.assembly import assemble
-from swarm.scenario import load_scenario
-from swarm.sim.run import metrics_of
-from swarm.sim.simulator import simulate
-
-from conftest import SCENARIOS
-
-
-def run(name: str, paper: bool = False, overrides: tuple[str, ...] = ()) -> dict:
-    scenario = load_scenario(SCENARIOS / f"{name}.toml", list(overrides))
-    asm = assemble(scenario.as_paper_law() if paper else scenario)
-    return metrics_of(asm, simulate(asm))
+from conftest import run_metrics as run
 
 
 @pytest.mark.slow
