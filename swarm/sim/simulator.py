@@ -1,9 +1,10 @@
 """Single-process simulation: RK4 plant at dt, every agent's controller at its period with zero-order hold.
 
-Own telemetry (x_i) is sampled at each control tick and the command u_i is held until the next.
+Own telemetry (x_i) is sampled at each control tick and the command u_i is held until the next;
+both pass through the MAVLink rounding of :mod:`sim_plant.telemetry` (float32), as in a networked run.
 Neighbour data goes through :class:`~swarm.sim.network.NeighbourNetwork` (default: one control
-period late, no loss, as in the networked runtime).  Other agents' positions and velocities for the
-inter-agent barrier are sensed one period late as well, from every agent, not only neighbours.
+period late, no loss, as in the networked runtime).  Other agents' reported positions and velocities
+(every agent, not only neighbours) are sensed at the same tick, for the inter-agent barrier.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from swarm.sim.network import LinkCounters
 from swarm.sim.safety_monitor import SafetyMonitor
 from swarm.sim.timeseries import STATUS_CODES, TimeSeries
 from sim_plant.integrator import rk4_step
+from sim_plant.telemetry import measure, setpoint
 
 DIVERGENCE_LIMIT = 1e4
 
@@ -79,7 +81,6 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     state = plant.initial_state(asm.x0)
     x = plant.measured(state).copy()
     h = monitor.observe(x)
-    sensed_prev: dict[int, SensedAgent] = {}
     x_prev = x.copy()
     u = np.zeros((len(ids), s.m))
     diverged = False
@@ -89,21 +90,20 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     k = 0
     for k in range(ticks):
         t = k * period
+        reported, velocity = measure(x, x_prev, period)
+        sensed = {i: SensedAgent(reported[a], velocity[a]) for a, i in enumerate(ids)} if sensing else None
         outputs = []
         for a, i in enumerate(ids):
             series.theta[k, a] = controllers[i].theta
-            out = controllers[i].step(t, x[a], network.view(t, i), sensed_prev if sensing else None)
+            out = controllers[i].step(t, reported[a], network.view(t, i), sensed)
             outputs.append(out)
-            u[a] = out.u
+            u[a] = setpoint(out.u)
             series.z[k, a] = out.z
             series.delta[k, a] = out.delta
             series.status[k, a] = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
         for a, i in enumerate(ids):
-            network.publish(k, t, i, NeighbourData(x[a].copy(), outputs[a].z))
-        if sensing:
-            velocity = (x - x_prev) / period
-            sensed_prev = {i: SensedAgent(x[a].copy(), velocity[a].copy()) for a, i in enumerate(ids)}
-        series.t[k], series.x[k], series.u[k], series.h[k] = t, x, u, h
+            network.publish(k, t, i, NeighbourData(reported[a], outputs[a].z))
+        series.t[k], series.x[k], series.u[k], series.h[k] = t, reported, u, h
         x_prev = x.copy()
         for sub in range(substeps):
             state = rk4_step(plant, t + sub * dt, state, u, dt)

@@ -1,0 +1,164 @@
+"""``swarm gateway``: velocity commands from Zenoh to MAVLink setpoints, telemetry from MAVLink to Zenoh.
+
+One MAVLink link per vehicle. For each vehicle i the gateway
+
+- forwards LOCAL_POSITION_NED as ``vehicle/i/telemetry`` (tick k = time_boot_ms / period);
+- publishes ``vehicle/i/nearby``: the other vehicles within reach of i, from their telemetry of the
+  same tick (the proximity sensing the inter-agent barrier needs - agents read only their graph
+  neighbours' state);
+- turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick;
+- in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
+  zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T).
+
+Malformed or mis-addressed commands are counted by reason and dropped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections import Counter, defaultdict
+
+import numpy as np
+import zenoh
+
+from swarm.assembly import agents_in_order
+from swarm.mavlink_udp import VELOCITY_ONLY_MASK, MavlinkUdp, heartbeat_message, three, wait_readable
+from swarm.runtime.session import config_from_args
+from swarm.scenario import load_scenario
+from swarm.wire import (NearbyMsg, Rejected, TelemetryMsg, alive_key, command_key, decode_command,
+                        encode_nearby, encode_telemetry, nearby_key, telemetry_key)
+
+HEARTBEAT_PERIOD = 1.0
+GCS_SYSTEM, GCS_COMPONENT = 255, 190
+
+
+class Gateway:
+    """Bridge between the swarm's Zenoh keys and one MAVLink endpoint per vehicle."""
+
+    def __init__(self, session: zenoh.Session, swarm: str, scenario_path, overrides: list[str], ports: list[int],
+                 clock: str, command_age_limit: float):
+        s = load_scenario(scenario_path, overrides)
+        self.session = session
+        self.swarm = swarm
+        self.ids = tuple(a.id for a in agents_in_order(s))
+        self.n, self.m = s.n, s.m
+        self.period = s.control_period
+        self.period_ms = int(round(self.period * 1000))
+        self.clock = clock
+        self.age_limit = command_age_limit
+        self.reach = None if s.interagent is None or not s.interagent.enabled else 2.0 * s.interagent.sensing_radius
+        self.links = {i: MavlinkUdp(GCS_SYSTEM, GCS_COMPONENT, peer=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
+        self.send_locks = {i: threading.Lock() for i in self.ids}
+        self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i)) for i in self.ids}
+        self.nearby_pubs = {i: session.declare_publisher(nearby_key(swarm, i)) for i in self.ids}
+        self.latest: dict[int, TelemetryMsg] = {}
+        self.by_tick: dict[int, dict[int, TelemetryMsg]] = defaultdict(dict)
+        self.last_command = {i: time.monotonic() for i in self.ids}
+        self.zeroed = {i: False for i in self.ids}
+        self.rejected: Counter[str] = Counter()
+        self.counts: Counter[str] = Counter()
+        self.stop = threading.Event()
+        self.subscribers = [session.declare_subscriber(command_key(swarm, i), self._on_command(i)) for i in self.ids]
+        self.token = session.liveliness().declare_token(alive_key(swarm, "gateway", 0))
+
+    def _send(self, vid: int, msg_factory) -> None:
+        link = self.links[vid]
+        with self.send_locks[vid]:
+            link.send(msg_factory(link))
+
+    def _setpoint(self, vid: int, stamp_ms: int, u: np.ndarray) -> None:
+        vx, vy, vz = three(u)
+        self._send(vid, lambda link: link.mav.set_position_target_local_ned_encode(
+            stamp_ms, vid, 1, 1, VELOCITY_ONLY_MASK, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, 0.0, 0.0))
+
+    def _on_command(self, vid: int):
+        def handle(sample: zenoh.Sample) -> None:
+            try:
+                cmd = decode_command(bytes(sample.payload), vid, self.m)
+            except Rejected as err:
+                self.rejected[err.reason] += 1
+                return
+            self.last_command[vid] = time.monotonic()
+            self.zeroed[vid] = False
+            self._setpoint(vid, cmd.k * self.period_ms, cmd.u)
+            self.counts["commands"] += 1
+        return handle
+
+    def _publish_nearby(self, tick: dict[int, TelemetryMsg], vid: int) -> None:
+        own = tick.get(vid) or self.latest.get(vid)
+        if own is None or self.reach is None:
+            return
+        others = {j: (msg.x, msg.v) for j, msg in tick.items()
+                  if j != vid and float(np.linalg.norm(msg.x - own.x)) <= self.reach}
+        self.nearby_pubs[vid].put(encode_nearby(NearbyMsg(vid, own.k, own.t, others)))
+
+    def _on_telemetry(self, vid: int, msg) -> None:
+        k = int(msg.time_boot_ms) // self.period_ms
+        tel = TelemetryMsg(vid, k, k * self.period, np.array([msg.x, msg.y, msg.z][: self.n], dtype=float),
+                           np.array([msg.vx, msg.vy, msg.vz][: self.n], dtype=float))
+        self.latest[vid] = tel
+        self.telemetry_pubs[vid].put(encode_telemetry(tel))
+        self.counts["telemetry"] += 1
+        if self.clock == "lockstep":
+            tick = self.by_tick[k]
+            tick[vid] = tel
+            if len(tick) == len(self.ids):
+                for j in self.ids:
+                    self._publish_nearby(tick, j)
+                for old in [t for t in self.by_tick if t <= k]:
+                    del self.by_tick[old]
+        else:
+            self._publish_nearby(self.latest, vid)
+
+    def _watchdog(self) -> None:
+        """Wall clock: zero velocity for vehicles whose command is older than the age limit."""
+        now = time.monotonic()
+        for vid in self.ids:
+            if not self.zeroed[vid] and now - self.last_command[vid] > self.age_limit:
+                latest = self.latest.get(vid)
+                self._setpoint(vid, 0 if latest is None else latest.k * self.period_ms, np.zeros(self.m))
+                self.zeroed[vid] = True
+                self.counts["zeroed_stale_command"] += 1
+
+    def run(self) -> None:
+        last_hb = -HEARTBEAT_PERIOD
+        endpoints = list(self.links.values())
+        while not self.stop.is_set():
+            now = time.monotonic()
+            if now - last_hb >= HEARTBEAT_PERIOD:
+                last_hb = now
+                for vid in self.ids:
+                    self._send(vid, lambda link: heartbeat_message(link.mav, vehicle=False))
+            for link in wait_readable(endpoints, 0.01):
+                vid = next(i for i, e in self.links.items() if e is link)
+                for msg in link.receive():
+                    if msg.get_type() == "LOCAL_POSITION_NED":
+                        self._on_telemetry(vid, msg)
+            if self.clock == "wallclock":
+                self._watchdog()
+
+    def close(self) -> None:
+        for sub in self.subscribers:
+            sub.undeclare()
+        self.token.undeclare()
+        for link in self.links.values():
+            link.close()
+
+
+def main(args: argparse.Namespace) -> int:
+    ports = [int(p) for p in args.ports.split(",")]
+    with zenoh.open(config_from_args(args)) as session:
+        gw = Gateway(session, args.swarm, args.scenario, args.overrides, ports, args.clock, args.command_age_limit)
+        signal.signal(signal.SIGTERM, lambda *_: gw.stop.set())
+        signal.signal(signal.SIGINT, lambda *_: gw.stop.set())
+        print(f"gateway bridging {len(ports)} vehicles ({args.clock})", flush=True)
+        try:
+            gw.run()
+        finally:
+            gw.close()
+            print(f"gateway: {dict(gw.counts)} rejected {dict(gw.rejected)}", file=sys.stderr, flush=True)
+    return 0

@@ -1,0 +1,189 @@
+"""``swarm plant``: the bundled plant served as MAVLink vehicles, one UDP endpoint per vehicle.
+
+Each vehicle sends HEARTBEAT (1 Hz) and LOCAL_POSITION_NED (float32 NED position and velocity,
+``time_boot_ms`` = its time) and accepts velocity-only SET_POSITION_TARGET_LOCAL_NED.
+
+Two clocks:
+
+``lockstep``
+    Simulated time. At tick k every vehicle reports its state of time t_k; the plant then waits
+    until it holds a setpoint stamped t_k for every vehicle and integrates one control period.
+    Deterministic, and as fast as the swarm computes.
+``wallclock``
+    Real time. The plant integrates continuously with the latest setpoint of each vehicle held,
+    and reports at every control period (as a real or SITL vehicle would).
+
+At the end it writes ``plant.json`` with the true final state and the minima of every barrier and
+of the inter-agent distance over every integration step (the truth the run's metrics use).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swarm.assembly import Assembly, assemble
+from swarm.mavlink_udp import VELOCITY_ONLY_MASK, MavlinkUdp, heartbeat, three, wait_readable
+from swarm.scenario import load_scenario
+from swarm.sim.safety_monitor import SafetyMonitor
+from sim_plant.integrator import rk4_step
+from sim_plant.telemetry import measure
+
+HEARTBEAT_PERIOD = 1.0
+LOCKSTEP_TIMEOUT = 30.0
+
+
+class VehicleServer:
+    """The plant of a whole scenario behind one MAVLink endpoint per vehicle."""
+
+    def __init__(self, asm: Assembly, ports: list[int]):
+        s = asm.scenario
+        if s.n > 3 or s.m > 3:
+            raise ValueError("MAVLink vehicles carry at most 3 axes: n and m must be <= 3")
+        self.asm = asm
+        self.ids = asm.ids
+        self.period = s.control_period
+        self.period_ms = int(round(self.period * 1000))
+        if abs(self.period_ms / 1000 - self.period) > 1e-12 or self.period_ms < 1:
+            raise ValueError("a networked run needs a control period that is a whole number of milliseconds")
+        self.dt = s.simulation.dt
+        self.substeps = int(round(self.period / self.dt))
+        self.ticks = int(round(s.simulation.duration / self.period))
+        self.endpoints = {i: MavlinkUdp(i, 1, bind=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
+        self.state = asm.plant.initial_state(asm.x0)
+        self.x = asm.plant.measured(self.state).copy()
+        self.x_prev = self.x.copy()
+        self.monitor = SafetyMonitor(asm.barriers, len(self.ids))
+        self.monitor.observe(self.x)
+        self.u = np.zeros((len(self.ids), s.m))
+        self.t = 0.0
+        self.k = 0
+        self.stop = threading.Event()
+        self._last_heartbeat = -HEARTBEAT_PERIOD
+
+    def _heartbeats(self) -> None:
+        now = time.monotonic()
+        if now - self._last_heartbeat >= HEARTBEAT_PERIOD:
+            self._last_heartbeat = now
+            for ep in self.endpoints.values():
+                heartbeat(ep, vehicle=True)
+
+    def _report(self) -> None:
+        reported, velocity = measure(self.x, self.x_prev, self.period)
+        stamp = self.k * self.period_ms
+        for a, i in enumerate(self.ids):
+            ep = self.endpoints[i]
+            ep.send(ep.mav.local_position_ned_encode(stamp, *three(reported[a]), *three(velocity[a])))
+
+    def _setpoints(self, timeout: float) -> dict[int, tuple[int, np.ndarray]]:
+        """Velocity setpoints received within ``timeout``: id -> (time_boot_ms, u)."""
+        got: dict[int, tuple[int, np.ndarray]] = {}
+        m = self.asm.scenario.m
+        for ep in wait_readable(list(self.endpoints.values()), timeout):
+            vid = next(i for i, e in self.endpoints.items() if e is ep)
+            for msg in ep.receive():
+                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
+                    got[vid] = (int(msg.time_boot_ms), np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
+        return got
+
+    def _integrate_period(self) -> None:
+        self.x_prev = self.x.copy()
+        for sub in range(self.substeps):
+            self.state = rk4_step(self.asm.plant, self.t + sub * self.dt, self.state, self.u, self.dt)
+            self.monitor.observe(self.asm.plant.measured(self.state))
+        self.x = self.asm.plant.measured(self.state).copy()
+        self.k += 1
+        self.t = self.k * self.period
+
+    def wait_for_controllers(self) -> None:
+        """Until every endpoint has heard from its controlling component (so it knows where to send)."""
+        deadline = time.monotonic() + LOCKSTEP_TIMEOUT
+        while any(ep.peer is None for ep in self.endpoints.values()):
+            if self.stop.is_set() or time.monotonic() > deadline:
+                raise TimeoutError("no gateway connected to every vehicle")
+            self._heartbeats()
+            for ep in wait_readable(list(self.endpoints.values()), 0.05):
+                ep.receive()
+
+    def run_lockstep(self) -> None:
+        """Report, wait for every setpoint of this tick, integrate; until the duration."""
+        self.wait_for_controllers()
+        index = {i: a for a, i in enumerate(self.ids)}
+        while self.k < self.ticks and not self.stop.is_set():
+            self._report()
+            stamp = self.k * self.period_ms
+            pending = set(self.ids)
+            deadline = time.monotonic() + LOCKSTEP_TIMEOUT
+            while pending:
+                if self.stop.is_set():
+                    return
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"tick {self.k}: no setpoint from vehicles {sorted(pending)}")
+                self._heartbeats()
+                for vid, (ms, u) in self._setpoints(0.5).items():
+                    if ms == stamp:
+                        self.u[index[vid]] = u
+                        pending.discard(vid)
+            self._integrate_period()
+        self._report()
+
+    def run_wallclock(self) -> None:
+        """Integrate in real time with the latest setpoints held, reporting every period."""
+        self.wait_for_controllers()
+        index = {i: a for a, i in enumerate(self.ids)}
+        start = time.monotonic()
+        self._report()
+        while self.k < self.ticks and not self.stop.is_set():
+            self._heartbeats()
+            wait = start + (self.k + 1) * self.period - time.monotonic()
+            for vid, (_, u) in self._setpoints(max(0.0, min(wait, 0.005))).items():
+                self.u[index[vid]] = u
+            if time.monotonic() >= start + (self.k + 1) * self.period:
+                self._integrate_period()
+                self._report()
+
+    def truth(self) -> dict:
+        """plant.json content."""
+        ids = [str(i) for i in self.ids]
+        return {
+            "final_t": self.t, "ticks": self.k,
+            "final_x": {i: [float(v) for v in self.x[a]] for a, i in enumerate(ids)},
+            "min_h": {i: [float(v) for v in self.monitor.min_h[a]] for a, i in enumerate(ids)},
+            "min_distance": float(self.monitor.min_distance) if np.isfinite(self.monitor.min_distance) else None,
+            "bad_datagrams": sum(ep.bad_datagrams for ep in self.endpoints.values()),
+        }
+
+    def close(self) -> None:
+        for ep in self.endpoints.values():
+            ep.close()
+
+
+def main(args: argparse.Namespace) -> int:
+    """Serve the plant of ``args.scenario`` until its duration, then write plant.json."""
+    asm = assemble(load_scenario(args.scenario, args.overrides))
+    ports = [int(p) for p in args.ports.split(",")]
+    if len(ports) != len(asm.ids):
+        print(f"swarm plant: --ports needs {len(asm.ids)} ports, got {len(ports)}", file=sys.stderr)
+        return 2
+    server = VehicleServer(asm, ports)
+    signal.signal(signal.SIGTERM, lambda *_: server.stop.set())
+    signal.signal(signal.SIGINT, lambda *_: server.stop.set())
+    print(f"plant serving {len(ports)} vehicles on udp 127.0.0.1:{ports[0]}..{ports[-1]} ({args.clock})", flush=True)
+    try:
+        (server.run_lockstep if args.clock == "lockstep" else server.run_wallclock)()
+    except TimeoutError as err:
+        print(f"swarm plant: {err}", file=sys.stderr)
+        return 1
+    finally:
+        if args.out:
+            Path(args.out).mkdir(parents=True, exist_ok=True)
+            (Path(args.out) / "plant.json").write_text(json.dumps(server.truth(), indent=1))
+        server.close()
+    return 0

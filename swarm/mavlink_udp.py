@@ -1,0 +1,102 @@
+"""A MAVLink 2 endpoint on a UDP socket: encode, send, receive and parse without raising.
+
+Used by the bundled plant (as a vehicle) and by the gateway (as the controlling component).
+Velocity-only SET_POSITION_TARGET_LOCAL_NED uses type_mask 3527 (ignore position, acceleration,
+yaw, yaw rate); frames are LOCAL_NED.
+"""
+
+from __future__ import annotations
+
+import select
+import socket
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+VELOCITY_ONLY_MASK = 3527
+MAX_DATAGRAM = 4096
+
+
+class MavlinkUdp:
+    """One UDP socket talking MAVLink 2 as (system id, component id).
+
+    Parameters
+    ----------
+    system_id, component_id : int
+    bind : (host, port), optional
+        Listen here (a vehicle); the peer address is learnt from the first datagram received.
+    peer : (host, port), optional
+        Send here (a ground station or gateway).
+    """
+
+    def __init__(self, system_id: int, component_id: int, bind: tuple[str, int] | None = None,
+                 peer: tuple[str, int] | None = None):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(bind or ("127.0.0.1", 0))
+        self.sock.setblocking(False)
+        self.peer = peer
+        self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self.parser = mavlink.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.bad_datagrams = 0
+
+    @property
+    def port(self) -> int:
+        return int(self.sock.getsockname()[1])
+
+    def send(self, msg: Any) -> bool:
+        """Pack and send; False when no peer is known yet."""
+        if self.peer is None:
+            return False
+        self.sock.sendto(msg.pack(self.mav), self.peer)
+        return True
+
+    def receive(self) -> list[Any]:
+        """Every complete, valid message waiting on the socket (never raises on bad bytes)."""
+        out: list[Any] = []
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+            except BlockingIOError:
+                return out
+            if self.peer is None:
+                self.peer = addr
+            try:
+                msgs = self.parser.parse_buffer(data) or []
+            except Exception:
+                self.bad_datagrams += 1
+                continue
+            for msg in msgs:
+                if msg.get_type() == "BAD_DATA":
+                    self.bad_datagrams += 1
+                else:
+                    out.append(msg)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def wait_readable(endpoints: list[MavlinkUdp], timeout: float) -> list[MavlinkUdp]:
+    """Endpoints with data waiting, after at most ``timeout`` seconds."""
+    ready, _, _ = select.select([e.sock for e in endpoints], [], [], timeout)
+    return [e for e in endpoints if e.sock in ready]
+
+
+def heartbeat_message(mav: Any, vehicle: bool) -> Any:
+    """A HEARTBEAT as a vehicle (quadrotor, guided, armed) or as the controlling component."""
+    if vehicle:
+        return mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_GENERIC,
+                                    mavlink.MAV_MODE_FLAG_GUIDED_ENABLED | mavlink.MAV_MODE_FLAG_SAFETY_ARMED,
+                                    4, mavlink.MAV_STATE_ACTIVE)
+    return mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+
+
+def heartbeat(ep: MavlinkUdp, vehicle: bool) -> None:
+    """Send a HEARTBEAT (see :func:`heartbeat_message`)."""
+    ep.send(heartbeat_message(ep.mav, vehicle))
+
+
+def three(values: Any) -> list[float]:
+    """Pad an n <= 3 vector to the three MAVLink axes."""
+    vals = [float(v) for v in values]
+    return vals + [0.0] * (3 - len(vals))

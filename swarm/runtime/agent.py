@@ -1,0 +1,240 @@
+"""``swarm agent``: one agent as its own OS process on one Zenoh session.
+
+The agent subscribes to the exact state keys of its graph neighbours (never a wildcard over
+agents), to its own vehicle's telemetry and, when the inter-agent barrier is on, to its vehicle's
+``nearby`` list; it publishes its state and its command, declares a liveliness token, and answers
+queries on its state key with its latest state (for late joiners, which query their neighbours at
+start).  Every incoming message is validated (``swarm.wire``); rejects are counted by reason.
+
+Clocks:
+
+``lockstep``
+    Tick k runs when the agent holds its telemetry of tick k (and nearby of tick k) and every
+    neighbour's state of tick k - 1: the same one-period delay as ``swarm sim``, deterministic.
+``wallclock``
+    Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
+    younger than ``network.age_limit`` (older data counts as a dropped link). Reports that arrive
+    while a step is still running are skipped and counted as missed ticks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from swarm.assembly import assemble
+from swarm.control.agent_controller import AgentController, NeighbourData, SensedAgent
+from swarm.control.qp_filter import FilterStatus
+from swarm.runtime.session import config_from_args
+from swarm.scenario import Scenario, load_scenario
+from swarm.sim.timeseries import STATUS_CODES
+from swarm.wire import (CommandMsg, NearbyMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, command_key,
+                        decode_nearby, decode_state, decode_telemetry, encode_command, encode_state, encode_stats,
+                        nearby_key, state_key, stats_key, telemetry_key)
+
+WAIT_TIMEOUT = 30.0
+FUTURE_TICKS = 2
+
+
+class AgentNode:
+    """The agent's Zenoh I/O around its :class:`AgentController`."""
+
+    def __init__(self, session: zenoh.Session, swarm: str, scenario: Scenario, agent_id: int, clock: str):
+        asm = assemble(scenario)
+        if agent_id not in asm.ids:
+            raise ValueError(f"agent id {agent_id} is not in the scenario (ids {list(asm.ids)})")
+        self.session, self.swarm, self.id, self.clock = session, swarm, agent_id, clock
+        self.scenario = scenario
+        self.ctrl: AgentController = asm.controller(agent_id)
+        self.n, self.m = scenario.n, scenario.m
+        self.q = self.ctrl.theta.shape[1]
+        self.period = scenario.control_period
+        self.ticks = int(round(scenario.simulation.duration / self.period))
+        self.neighbours = asm.graph.neighbours(agent_id)
+        self.vehicles = set(asm.ids)
+        self.sensing = scenario.interagent is not None and scenario.interagent.enabled
+        self.age_limit = scenario.network.age_limit
+        self.cond = threading.Condition()
+        self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
+        self.telemetry: dict[int, TelemetryMsg] = {}
+        self.nearby: dict[int, NearbyMsg] = {}
+        self.latest_tick = -1
+        self.received: Counter[str] = Counter()
+        self.rejected: Counter[str] = Counter()
+        self.counts: Counter[str] = Counter()
+        self.last_state_payload: bytes | None = None
+        self.stop = threading.Event()
+        self.state_pub = session.declare_publisher(state_key(swarm, agent_id))
+        self.cmd_pub = session.declare_publisher(command_key(swarm, agent_id))
+        self.handles: list[Any] = [session.declare_subscriber(state_key(swarm, j), self._guard(self._on_state, j))
+                                   for j in self.neighbours]
+        self.handles.append(session.declare_subscriber(telemetry_key(swarm, agent_id), self._guard(self._on_telemetry, agent_id)))
+        if self.sensing:
+            self.handles.append(session.declare_subscriber(nearby_key(swarm, agent_id), self._guard(self._on_nearby, agent_id)))
+        self.handles.append(session.declare_queryable(state_key(swarm, agent_id), self._on_query))
+        self.handles.append(session.liveliness().declare_token(alive_key(swarm, "agent", agent_id)))
+
+    # ---- receiving -------------------------------------------------------------------------
+    def _guard(self, handler, sender: int):
+        """Wrap a handler: any rejected or broken message is counted, never raised."""
+        def callback(sample: zenoh.Sample) -> None:
+            try:
+                handler(bytes(sample.payload), sender)
+            except Rejected as err:
+                self.rejected[err.reason] += 1
+            except Exception:  # a handler bug must not kill the subscriber thread
+                self.rejected["handler_error"] += 1
+        return callback
+
+    def _check_tick(self, k: int, newest: int) -> None:
+        if k > self.latest_tick + FUTURE_TICKS and self.latest_tick >= 0:
+            raise Rejected("future_tick")
+        if k < newest:
+            raise Rejected("stale")
+
+    def _on_state(self, payload: bytes, sender: int) -> None:
+        msg = decode_state(payload, sender, self.n, self.m, self.q)
+        with self.cond:
+            known = self.states[sender]
+            self._check_tick(msg.k, max(known, default=-1))
+            if msg.k in known:
+                raise Rejected("duplicate")
+            known[msg.k] = (time.monotonic(), msg)
+            self.received[str(sender)] += 1
+            self.cond.notify_all()
+
+    def _on_telemetry(self, payload: bytes, sender: int) -> None:
+        msg = decode_telemetry(payload, sender, self.n)
+        with self.cond:
+            self._check_tick(msg.k, max(self.telemetry, default=-1))
+            self.telemetry[msg.k] = msg
+            self.latest_tick = max(self.latest_tick, msg.k)
+            self.counts["telemetry"] += 1
+            self.cond.notify_all()
+
+    def _on_nearby(self, payload: bytes, sender: int) -> None:
+        msg = decode_nearby(payload, sender, self.n, self.vehicles)
+        with self.cond:
+            self.nearby[msg.k] = msg
+            self.counts["nearby"] += 1
+            self.cond.notify_all()
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        payload = self.last_state_payload
+        if payload is not None:
+            query.reply(state_key(self.swarm, self.id), payload)
+
+    def query_neighbours(self) -> None:
+        """Late join: fetch every neighbour's latest state from its queryable."""
+        for j in self.neighbours:
+            for reply in self.session.get(state_key(self.swarm, j), timeout=1.0):
+                if reply.ok is not None:
+                    self._guard(self._on_state, j)(reply.ok)
+
+    # ---- stepping --------------------------------------------------------------------------
+    def _step(self, k: int, tel: TelemetryMsg, view: dict[int, NeighbourData], nearby: NearbyMsg | None) -> None:
+        sensed = None
+        if self.sensing:
+            sensed = {j: SensedAgent(x, v) for j, (x, v) in (nearby.others.items() if nearby else [])}
+        theta = self.ctrl.theta.copy()
+        out = self.ctrl.step(k * self.period, tel.x, view, sensed)
+        status = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
+        state = encode_state(StateMsg(self.id, k, k * self.period, tel.x, out.z, out.delta, out.u, theta.reshape(-1), status))
+        self.last_state_payload = state
+        self.state_pub.put(state)
+        self.cmd_pub.put(encode_command(CommandMsg(self.id, k, k * self.period, out.u)))
+        self.counts["ticks"] += 1
+
+    def _prune(self, k: int) -> None:
+        for known in self.states.values():
+            for old in [kk for kk in known if kk < k - 2]:
+                del known[old]
+        for table in (self.telemetry, self.nearby):
+            for old in [kk for kk in table if kk < k - 2]:
+                del table[old]
+
+    def run_lockstep(self) -> None:
+        for k in range(self.ticks):
+            with self.cond:
+                def ready() -> bool:
+                    return (self.stop.is_set() or (k in self.telemetry and (not self.sensing or k in self.nearby)
+                            and (k == 0 or all(k - 1 in self.states[j] for j in self.neighbours))))
+                if not self.cond.wait_for(ready, WAIT_TIMEOUT):
+                    missing = [f"agent {j}" for j in self.neighbours if k > 0 and k - 1 not in self.states[j]]
+                    missing += [] if k in self.telemetry else ["own telemetry"]
+                    raise TimeoutError(f"tick {k}: waited {WAIT_TIMEOUT:.0f} s for {', '.join(missing) or 'nearby'}")
+                if self.stop.is_set():
+                    return
+                tel = self.telemetry[k]
+                view = {} if k == 0 else {j: NeighbourData(self.states[j][k - 1][1].x, self.states[j][k - 1][1].z)
+                                          for j in self.neighbours}
+                nearby = self.nearby.get(k)
+                self._prune(k)
+            self._step(k, tel, view, nearby)
+
+    def run_wallclock(self) -> None:
+        done = -1
+        while not self.stop.is_set() and done < self.ticks - 1:
+            with self.cond:
+                if not self.cond.wait_for(lambda: self.stop.is_set() or self.latest_tick > done, WAIT_TIMEOUT):
+                    raise TimeoutError(f"no telemetry for {WAIT_TIMEOUT:.0f} s")
+                if self.stop.is_set():
+                    return
+                k = self.latest_tick
+                self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
+                tel = self.telemetry[k]
+                now = time.monotonic()
+                view = {}
+                for j in self.neighbours:
+                    if self.states[j]:
+                        recv, msg = self.states[j][max(self.states[j])]
+                        if self.age_limit is None or now - recv <= self.age_limit:
+                            view[j] = NeighbourData(msg.x, msg.z)
+                        else:
+                            self.counts["stale_links"] += 1
+                nearby = self.nearby[max(self.nearby)] if self.nearby else None
+                self._prune(k)
+            self._step(k, tel, view, nearby)
+            done = k
+
+    def stats(self) -> dict[str, Any]:
+        c = self.ctrl
+        return {"messages_received": dict(self.received), "messages_rejected": dict(self.rejected),
+                "ticks": self.counts["ticks"], "missed_ticks": self.counts["missed_ticks"],
+                "stale_links": self.counts["stale_links"], "telemetry": self.counts["telemetry"],
+                "qp_solves": c.filter.solves, "qp_infeasible": c.filter.infeasible,
+                "commands_clipped": c.clipped_commands, "parameter_projections": c.projections}
+
+    def close(self) -> None:
+        self.session.put(stats_key(self.swarm, self.id), encode_stats(StatsMsg(self.id, self.stats())))
+        for handle in self.handles:
+            handle.undeclare()
+
+
+def main(args: argparse.Namespace) -> int:
+    sys.setswitchinterval(0.0005)
+    scenario = load_scenario(args.scenario, args.overrides)
+    with zenoh.open(config_from_args(args)) as session:
+        node = AgentNode(session, args.swarm, scenario, args.id, args.clock)
+        signal.signal(signal.SIGTERM, lambda *_: node.stop.set())
+        signal.signal(signal.SIGINT, lambda *_: node.stop.set())
+        code = 0
+        try:
+            if args.clock == "wallclock":
+                node.query_neighbours()
+            (node.run_lockstep if args.clock == "lockstep" else node.run_wallclock)()
+        except TimeoutError as err:
+            print(f"swarm agent {args.id}: {err}", file=sys.stderr, flush=True)
+            code = 1
+        finally:
+            node.close()
+            time.sleep(0.05)
+    return code

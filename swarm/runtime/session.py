@@ -1,0 +1,71 @@
+"""Zenoh session configuration shared by every process, and the common command-line flags.
+
+Every node opens a peer session that listens on loopback (an unset listen endpoint would mean
+every interface, and peers reach each other directly only when each listens), connects to the
+router, has multicast scouting off, a short lease (a silent node is dropped after it; the lease
+that counts is the one of the node that goes silent, so every node sets it) and fast reconnect.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import zenoh
+
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+LEASE_MS = 3000
+RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
+
+
+def add_session_args(parser: argparse.ArgumentParser) -> None:
+    """--mode --connect --listen --config, as every zenoh-swarm process takes them."""
+    parser.add_argument("--mode", choices=["peer", "client"], default="peer", help="Zenoh session mode")
+    parser.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
+                        help=f"router/peer endpoint to connect to (repeatable; default {DEFAULT_ROUTER})")
+    parser.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
+                        help="endpoint to listen on (repeatable; default tcp/127.0.0.1:0 for peers)")
+    parser.add_argument("--config", type=Path, help="Zenoh JSON5 config file (the flags above override it)")
+
+
+def session_config(mode: str = "peer", connect: list[str] | None = None, listen: list[str] | None = None,
+                   config_file: Path | None = None) -> zenoh.Config:
+    """A zenoh.Config for one process.
+
+    Parameters
+    ----------
+    mode : {"peer", "client"}
+    connect : list of str, optional
+        Endpoints to connect to; default the local router.
+    listen : list of str, optional
+        Endpoints to listen on; default ``tcp/127.0.0.1:0`` for a peer, none for a client.
+    config_file : Path, optional
+        A JSON5 file loaded first.
+    """
+    cfg = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    cfg.insert_json5("mode", json.dumps(mode))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("connect/endpoints", json.dumps(connect or [DEFAULT_ROUTER]))
+    cfg.insert_json5("connect/retry", json.dumps(RETRY))
+    if mode == "peer":
+        cfg.insert_json5("listen/endpoints", json.dumps(listen or ["tcp/127.0.0.1:0"]))
+    elif listen:
+        cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    return cfg
+
+
+def config_from_args(args: argparse.Namespace) -> zenoh.Config:
+    """session_config from parsed common flags."""
+    return session_config(args.mode, args.connect, args.listen, args.config)
+
+
+def router_config(listen: list[str], config_file: Path | None = None) -> zenoh.Config:
+    """Config of the Python router: router mode on the given endpoints, multicast off."""
+    cfg = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    cfg.insert_json5("mode", '"router"')
+    cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    return cfg
