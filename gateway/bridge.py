@@ -124,6 +124,22 @@ class Gateway:
                 self.zeroed[vid] = True
                 self.counts["zeroed_stale_command"] += 1
 
+    def wait_for_agents(self, timeout: float) -> None:
+        """Until every agent's liveliness token is visible: only then does the first heartbeat go
+        to the vehicles (the bundled plant in lockstep starts on it), so no report is lost."""
+        deadline = time.monotonic() + timeout
+        missing = set(self.ids)
+        while missing and not self.stop.is_set():
+            for reply in self.session.liveliness().get(alive_key(self.swarm, "agent", "*"), timeout=1.0):
+                if reply.ok is not None:
+                    tail = str(reply.ok.key_expr).rsplit("/", 1)[-1]
+                    if tail.isdigit():
+                        missing.discard(int(tail))
+            if missing and time.monotonic() > deadline:
+                raise TimeoutError(f"agents {sorted(missing)} did not come up")
+            if missing:
+                time.sleep(0.05)
+
     def run(self) -> None:
         last_hb = -HEARTBEAT_PERIOD
         endpoints = list(self.links.values())
@@ -157,7 +173,11 @@ def main(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGINT, lambda *_: gw.stop.set())
         print(f"gateway bridging {len(ports)} vehicles ({args.clock})", flush=True)
         try:
+            gw.wait_for_agents(args.startup_timeout)
             gw.run()
+        except TimeoutError as err:
+            print(f"swarm gateway: {err}", file=sys.stderr, flush=True)
+            return 1
         finally:
             gw.close()
             print(f"gateway: {dict(gw.counts)} rejected {dict(gw.rejected)}", file=sys.stderr, flush=True)

@@ -38,6 +38,7 @@ from sim_plant.telemetry import measure
 
 HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
+RESEND_AFTER = 1.0
 
 
 class VehicleServer:
@@ -121,13 +122,18 @@ class VehicleServer:
             stamp = self.k * self.period_ms
             pending = set(self.ids)
             deadline = time.monotonic() + LOCKSTEP_TIMEOUT
+            resend = time.monotonic() + RESEND_AFTER
             while pending:
                 if self.stop.is_set():
                     return
-                if time.monotonic() > deadline:
+                now = time.monotonic()
+                if now > deadline:
                     raise TimeoutError(f"tick {self.k}: no setpoint from vehicles {sorted(pending)}")
+                if now > resend:  # a report may have been lost: send this tick's again
+                    self._report()
+                    resend = now + RESEND_AFTER
                 self._heartbeats()
-                for vid, (ms, u) in self._setpoints(0.5).items():
+                for vid, (ms, u) in self._setpoints(0.1).items():
                     if ms == stamp:
                         self.u[index[vid]] = u
                         pending.discard(vid)

@@ -81,6 +81,42 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from swarm.runtime.launcher import run_swarm
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    out = args.out or Path("runs") / (scenario.name.replace("/", "_") + "-net")
+    return run_swarm(scenario, args.scenario, args.overrides, out, args.clock, args.quiet)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from swarm.runtime.report import write_report
+
+    metrics = write_report(args.run_dir)
+    print(json.dumps({k: metrics[k] for k in ("safe", "min_h", "final_formation_error", "min_interagent_distance")}, indent=2))
+    return 0
+
+
+def _node(module: str):
+    def run(args: argparse.Namespace) -> int:
+        import importlib
+
+        return int(importlib.import_module(module).main(args))
+    return run
+
+
+def _add_node_args(p: argparse.ArgumentParser, scenario: bool = True, session: bool = True) -> None:
+    from swarm.runtime.session import add_session_args
+
+    if scenario:
+        p.add_argument("--scenario", type=Path, required=True, help="scenario TOML file")
+        p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+        p.add_argument("--clock", choices=["lockstep", "wallclock"], default="lockstep")
+    if session:
+        p.add_argument("--swarm", default="default", help="swarm name in every key (swarm/<name>/...)")
+        add_session_args(p)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="swarm", description="Safe and stable formation control for vehicle swarms.")
@@ -98,6 +134,47 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("design", help="print the gain design of a scenario and every condition checked")
     _add_scenario_args(p)
     p.set_defaults(func=_cmd_design)
+
+    p = sub.add_parser("run", help="networked run: router, plant, gateway and one process per agent")
+    _add_scenario_args(p)
+    p.add_argument("--out", type=Path, help="output directory (default runs/<scenario name>-net)")
+    p.add_argument("--clock", choices=["lockstep", "wallclock"], default="lockstep",
+                   help="lockstep: simulated time, deterministic, matches swarm sim; wallclock: real time")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("report", help="re-make metrics.json and plots of a networked run from its recording")
+    p.add_argument("run_dir", type=Path)
+    p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("agent", help="one agent process (started by swarm run, or by hand / a service unit)")
+    _add_node_args(p)
+    p.add_argument("--id", type=int, required=True, help="agent id in the scenario")
+    p.set_defaults(func=_node("swarm.runtime.agent"))
+
+    p = sub.add_parser("plant", help="the bundled plant as MAVLink vehicles on UDP endpoints")
+    _add_node_args(p, session=False)
+    p.add_argument("--ports", required=True, help="comma-separated UDP ports on 127.0.0.1, one per vehicle in id order")
+    p.add_argument("--out", type=Path, help="directory for plant.json (truth at the end)")
+    p.set_defaults(func=_node("sim_plant.server"))
+
+    p = sub.add_parser("gateway", help="Zenoh <-> MAVLink bridge for every vehicle of a scenario")
+    _add_node_args(p)
+    p.add_argument("--ports", required=True, help="comma-separated UDP ports of the vehicles, in id order")
+    p.add_argument("--command-age-limit", type=float, default=0.5,
+                   help="wall clock: zero velocity when a vehicle's last command is older (s)")
+    p.add_argument("--startup-timeout", type=float, default=60.0, help="wait this long for every agent (s)")
+    p.set_defaults(func=_node("gateway.bridge"))
+
+    p = sub.add_parser("router", help="a Zenoh router (Python); deploy/zenoh/router.json5 also suits zenohd")
+    p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT")
+    p.add_argument("--config", type=Path, help="JSON5 router config")
+    p.set_defaults(func=_node("swarm.runtime.router"))
+
+    p = sub.add_parser("monitor", help="live view of a running swarm from any host that reaches its router")
+    _add_node_args(p, scenario=False)
+    p.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
+    p.set_defaults(func=_node("swarm.runtime.monitor"))
 
     p = sub.add_parser("compare", help="fly scenarios with their own law and with the paper's, print a table")
     p.add_argument("scenarios", type=Path, nargs="+", help="scenario TOML files")

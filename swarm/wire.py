@@ -121,7 +121,7 @@ class StatsMsg:
 
 
 def _pack(kind: str, body: dict[str, Any]) -> bytes:
-    return msgpack.packb({"v": SCHEMA_VERSION, "kind": kind, **body}, use_bin_type=True)
+    return msgpack.packb({**body, "v": SCHEMA_VERSION, "kind": kind}, use_bin_type=True)
 
 
 def _floats(arr: np.ndarray) -> list[float]:
@@ -138,7 +138,7 @@ def encode_command(m: CommandMsg) -> bytes:
 
 
 def encode_telemetry(m: TelemetryMsg) -> bytes:
-    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "v": _floats(m.v)})
+    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v)})
 
 
 def encode_nearby(m: NearbyMsg) -> bytes:
@@ -216,7 +216,7 @@ def decode_command(payload: bytes, sender: int, m: int) -> CommandMsg:
 def decode_telemetry(payload: bytes, sender: int, n: int) -> TelemetryMsg:
     """Validate telemetry of vehicle ``sender``."""
     doc = _load(payload, "telemetry", sender)
-    return TelemetryMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "x", n), _vector(doc, "v", n))
+    return TelemetryMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "x", n), _vector(doc, "vel", n))
 
 
 def decode_nearby(payload: bytes, sender: int, n: int, known: set[int]) -> NearbyMsg:

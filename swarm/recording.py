@@ -1,0 +1,71 @@
+"""Recording of a networked run: every state, command, telemetry and stats message, in order.
+
+Format (``recording.msgpack``): a stream of msgpack arrays ``[t_wall, key, payload]`` with the
+receive time in seconds since the recorder started, the Zenoh key as a string and the payload
+bytes exactly as they crossed the wire (``swarm.wire`` decodes them). :func:`read_recording`
+yields the entries back.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Iterator
+
+import msgpack
+import zenoh
+
+RECORDED_KINDS = ("agent/*/state", "agent/*/cmd", "agent/*/stats", "vehicle/*/telemetry")
+
+
+class Recorder:
+    """Subscribes to the swarm's keys and appends every sample to a file (writer thread).
+
+    Attributes
+    ----------
+    counts : Counter
+        Messages per kind ("state", "cmd", "stats", "telemetry").
+    latest : dict
+        Newest payload per key, for live progress.
+    """
+
+    def __init__(self, session: zenoh.Session, swarm: str, path: Path):
+        self.path = path
+        self.start = time.monotonic()
+        self.counts: Counter[str] = Counter()
+        self.latest: dict[str, bytes] = {}
+        self._queue: queue.Queue[tuple[float, str, bytes] | None] = queue.Queue()
+        self._file = path.open("wb")
+        self._writer = threading.Thread(target=self._write, name="recorder-writer", daemon=True)
+        self._writer.start()
+        self._subs = [session.declare_subscriber(f"swarm/{swarm}/{kind}", self._on_sample) for kind in RECORDED_KINDS]
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        payload = bytes(sample.payload)
+        self.latest[key] = payload
+        self.counts[key.rsplit("/", 1)[-1]] += 1
+        self._queue.put((time.monotonic() - self.start, key, payload))
+
+    def _write(self) -> None:
+        packer = msgpack.Packer(use_bin_type=True)
+        while (item := self._queue.get()) is not None:
+            self._file.write(packer.pack(list(item)))
+
+    def close(self) -> None:
+        """Stop subscribing, flush and close the file."""
+        for sub in self._subs:
+            sub.undeclare()
+        self._queue.put(None)
+        self._writer.join()
+        self._file.close()
+
+
+def read_recording(path: Path) -> Iterator[tuple[float, str, bytes]]:
+    """Yield ``(t_wall, key, payload)`` for every recorded message, in arrival order."""
+    with path.open("rb") as f:
+        for t, key, payload in msgpack.Unpacker(f, raw=False, use_list=True):
+            yield float(t), str(key), bytes(payload)

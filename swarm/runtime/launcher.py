@@ -1,0 +1,208 @@
+"""``swarm run``: router, plant, gateway and one process per agent, started, watched and stopped.
+
+Every child runs ``python -m swarm.cli ...`` with its output in ``DIR/logs/<name>.log``, dies with
+the launcher (PR_SET_PDEATHSIG) and is stopped with SIGTERM (SIGKILL after a grace period) at the
+end of the run, on Ctrl-C, and when any child dies - the message names it. Live progress comes
+from the launcher's own Zenoh session, which also records every message.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from swarm.assembly import assemble
+from swarm.recording import Recorder
+from swarm.runtime.report import write_report
+from swarm.runtime.session import session_config
+from swarm.scenario import Scenario
+from swarm.wire import Rejected, decode_telemetry, telemetry_key
+
+GRACE_S = 5.0
+STALL_S = 60.0
+PR_SET_PDEATHSIG = 1
+
+
+def free_port(kind: int) -> int:
+    """A port the kernel considers free on 127.0.0.1 (SOCK_STREAM or SOCK_DGRAM)."""
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _die_with_parent() -> None:
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+@dataclass
+class Child:
+    name: str
+    proc: subprocess.Popen
+    log: Path
+    must_finish: bool
+
+
+@dataclass
+class Launch:
+    """The children of one run and how to stop them."""
+
+    run_dir: Path
+    children: list[Child] = field(default_factory=list)
+
+    def start(self, name: str, argv: list[str], must_finish: bool) -> Child:
+        log = self.run_dir / "logs" / f"{name.replace(' ', '_')}.log"
+        with log.open("wb") as out:
+            proc = subprocess.Popen([sys.executable, "-m", "swarm.cli", *argv], stdout=out, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+        child = Child(name, proc, log, must_finish)
+        self.children.append(child)
+        return child
+
+    def failed(self) -> Child | None:
+        """A child that exited non-zero, or a long-lived one that exited at all."""
+        for c in self.children:
+            code = c.proc.poll()
+            if code is not None and (code != 0 or not c.must_finish):
+                return c
+        return None
+
+    def finished(self) -> bool:
+        return all(c.proc.poll() == 0 for c in self.children if c.must_finish)
+
+    def stop_all(self) -> None:
+        for c in reversed(self.children):
+            if c.proc.poll() is None:
+                c.proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + GRACE_S
+        for c in self.children:
+            try:
+                c.proc.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.proc.kill()
+                c.proc.wait()
+
+    def pids(self) -> list[int]:
+        return [c.proc.pid for c in self.children]
+
+
+def _wait_for_line(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if log.exists() and text in log.read_text(errors="replace"):
+            return
+        if proc.poll() is not None:
+            break
+        time.sleep(0.02)
+    raise RuntimeError(f"{log.stem} did not start: {log.read_text(errors='replace')[-500:]}")
+
+
+def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, elapsed: float) -> str:
+    xs = {}
+    for i in asm.ids:
+        payload = rec.latest.get(telemetry_key(swarm, i))
+        if payload is None:
+            continue
+        try:
+            xs[i] = decode_telemetry(payload, i, scenario.n)
+        except Rejected:
+            continue
+    if not xs:
+        return "  waiting for telemetry"
+    t = max(m.t for m in xs.values())
+    err = max(float(np.linalg.norm(m.x - asm.targets[asm.ids.index(i)])) for i, m in xs.items())
+    hs = " ".join(f"{i}:{float(asm.barriers.value(m.x).min()):.3f}" for i, m in xs.items()) if len(asm.barriers) else "-"
+    rates = {k: (rec.counts[k] - last_counts.get(k, 0)) / max(elapsed, 1e-9) for k in ("state", "cmd", "telemetry")}
+    last_counts.update(rec.counts)
+    return (f"  t = {t:7.2f} s  error {err:8.4f} m  min h {hs}  msgs/s state {rates['state']:.0f} "
+            f"cmd {rates['cmd']:.0f} telemetry {rates['telemetry']:.0f}")
+
+
+def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
+              quiet: bool = False) -> int:
+    """One networked run; returns the exit status (0 = completed)."""
+    asm = assemble(scenario)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "logs").mkdir(exist_ok=True)
+    (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
+    swarm = scenario.name.replace("/", "_")
+    router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    ports = ",".join(str(free_port(socket.SOCK_DGRAM)) for _ in asm.ids)
+    common = ["--scenario", str(scenario_path), *sum((["--set", o] for o in overrides), [])]
+    zenoh_args = ["--connect", router, "--swarm", swarm]
+    launch = Launch(run_dir)
+    interrupted = False
+
+    def on_sigint(*_):
+        nonlocal interrupted
+        interrupted = True
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    signal.signal(signal.SIGTERM, on_sigint)
+    status = 1
+    try:
+        r = launch.start("router", ["router", "--listen", router], must_finish=False)
+        _wait_for_line(r.log, "router listening", r.proc, 20.0)
+        with zenoh.open(session_config("peer", [router])) as session:
+            rec = Recorder(session, swarm, run_dir / "recording.msgpack")
+            try:
+                launch.start("plant", ["plant", *common, "--ports", ports, "--clock", clock, "--out", str(run_dir)], True)
+                launch.start("gateway", ["gateway", *common, *zenoh_args, "--ports", ports, "--clock", clock], False)
+                for i in asm.ids:
+                    launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock], True)
+                if not quiet:
+                    print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, router {router}, pids {launch.pids()}",
+                          flush=True)
+                status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted)
+            finally:
+                launch.stop_all()
+                time.sleep(0.2)
+                rec.close()
+    finally:
+        launch.stop_all()
+        signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if status == 0:
+        metrics = write_report(run_dir)
+        if not quiet:
+            keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
+            print(json.dumps({k: metrics[k] for k in keys}, indent=2))
+            print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
+    return status
+
+
+def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, quiet: bool, interrupted) -> int:
+    last_counts: dict = {}
+    last_print = time.monotonic()
+    last_change, last_total = time.monotonic(), 0
+    while True:
+        time.sleep(0.05)
+        if interrupted():
+            print("interrupted: stopping every process", file=sys.stderr, flush=True)
+            return 130
+        bad = launch.failed()
+        if bad is not None:
+            tail = bad.log.read_text(errors="replace")[-800:]
+            print(f"{bad.name} exited with status {bad.proc.returncode}; stopping the run\n{tail}", file=sys.stderr, flush=True)
+            return 1
+        if launch.finished():
+            return 0
+        total = sum(rec.counts.values())
+        now = time.monotonic()
+        if total != last_total:
+            last_change, last_total = now, total
+        elif now - last_change > STALL_S:
+            print(f"no message for {STALL_S:.0f} s: stopping the run", file=sys.stderr, flush=True)
+            return 1
+        if not quiet and now - last_print >= 1.0:
+            print(_progress(rec, scenario, asm, swarm, last_counts, now - last_print), flush=True)
+            last_print = now

@@ -1,0 +1,114 @@
+"""Metrics and plots of a networked run, from its recording (``swarm report DIR``).
+
+A run directory holds ``scenario.json`` (the validated scenario with every override applied),
+``recording.msgpack``, ``plant.json`` (the plant's truth: final state and minima over every
+integration step) and, after the report, ``metrics.json`` and the plots.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarm.assembly import Assembly, assemble
+from swarm.control.design import reference_equilibrium
+from swarm.metrics import compute_metrics
+from swarm.plots import plot_run
+from swarm.recording import read_recording
+from swarm.scenario import Scenario
+from swarm.sim.timeseries import TimeSeries
+from swarm.wire import Rejected, decode_state, decode_stats
+
+
+def load_run_scenario(run_dir: Path) -> Scenario:
+    """The scenario a run was made with."""
+    return Scenario.model_validate_json((run_dir / "scenario.json").read_text())
+
+
+def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[int, dict[str, Any]]]:
+    """The time series of every agent's state messages, and each agent's final counters."""
+    s = asm.scenario
+    ids = asm.ids
+    index = {i: a for a, i in enumerate(ids)}
+    q = asm.controller(ids[0]).theta.shape[1]
+    states: dict[int, dict[int, Any]] = {i: {} for i in ids}
+    stats: dict[int, dict[str, Any]] = {}
+    for _, key, payload in read_recording(path):
+        parts = key.split("/")
+        if len(parts) != 5 or parts[2] != "agent" or not parts[3].isdigit() or int(parts[3]) not in index:
+            continue
+        sender = int(parts[3])
+        try:
+            if parts[4] == "state":
+                msg = decode_state(payload, sender, s.n, s.m, q)
+                states[sender][msg.k] = msg
+            elif parts[4] == "stats":
+                stats[sender] = decode_stats(payload, sender).counters
+        except Rejected:
+            continue
+    ticks = max((max(v) + 1 for v in states.values() if v), default=0)
+    series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
+    series.t[:] = np.arange(ticks) * s.control_period
+    for i in ids:
+        a = index[i]
+        last = None
+        for k in range(ticks):
+            msg = states[i].get(k, last)
+            if msg is None:
+                continue
+            last = msg
+            series.x[k, a], series.z[k, a], series.delta[k, a], series.u[k, a] = msg.x, msg.z, msg.delta, msg.u
+            series.theta[k, a] = msg.theta.reshape(s.m, q)
+            series.status[k, a] = msg.status
+    series.h[:] = asm.barriers.value(series.x)
+    return series, stats
+
+
+def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSeries]:
+    """metrics.json of a run (the ``swarm sim`` schema plus the networked counters)."""
+    series, stats = series_from_recording(asm, run_dir / "recording.msgpack")
+    truth_path = run_dir / "plant.json"
+    ids = [str(i) for i in asm.ids]
+    if truth_path.exists():
+        truth = json.loads(truth_path.read_text())
+        final_x = np.array([truth["final_x"][i] for i in ids])
+        final_t = float(truth["final_t"])
+        min_h = np.array([truth["min_h"][i] for i in ids]).reshape(len(ids), len(asm.barriers))
+        min_distance = np.inf if truth["min_distance"] is None else float(truth["min_distance"])
+    else:
+        final_x, final_t = series.x[-1], float(series.t[-1])
+        min_h = series.h.min(axis=0) if len(series.t) else np.zeros((len(ids), len(asm.barriers)))
+        pairs = np.triu_indices(len(ids), 1)
+        dist = np.linalg.norm(series.x[:, pairs[0]] - series.x[:, pairs[1]], axis=-1)
+        min_distance = float(dist.min()) if dist.size else np.inf
+    s = asm.scenario
+    diverged = not np.all(np.isfinite(final_x))
+    metrics = compute_metrics(
+        series, final_t, final_x, min_h, min_distance,
+        {i: c.get("qp_solves", 0) for i, c in stats.items()}, {i: c.get("qp_infeasible", 0) for i, c in stats.items()},
+        diverged, reference_equilibrium(asm.design, asm.graph, asm.targets), asm.design.b,
+        None if s.interagent is None else s.interagent.safety_radius,
+    )
+    metrics["scenario"] = s.name
+    metrics["law"] = s.controller.law
+    metrics["commands_clipped"] = sum(c.get("commands_clipped", 0) for c in stats.values())
+    metrics["parameter_projections"] = sum(c.get("parameter_projections", 0) for c in stats.values())
+    metrics["messages_received"] = {str(i): stats.get(i, {}).get("messages_received", {}) for i in asm.ids}
+    metrics["messages_rejected"] = {str(i): stats.get(i, {}).get("messages_rejected", {}) for i in asm.ids}
+    metrics["ticks"] = {str(i): stats.get(i, {}).get("ticks", 0) for i in asm.ids}
+    metrics["missed_ticks"] = {str(i): stats.get(i, {}).get("missed_ticks", 0) for i in asm.ids}
+    metrics["agents_reporting"] = sorted(stats)
+    return metrics, series
+
+
+def write_report(run_dir: Path, plots: bool = True) -> dict[str, Any]:
+    """Re-make metrics.json and the plots of a run directory."""
+    asm = assemble(load_run_scenario(run_dir))
+    metrics, series = run_metrics(asm, run_dir)
+    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if plots and len(series.t):
+        plot_run(series, asm.barriers, list(asm.graph.edges), run_dir, asm.scenario.name)
+    return metrics
