@@ -68,6 +68,8 @@ class VehicleServer:
         self.k = 0
         self.stop = threading.Event()
         self._last_heartbeat = -HEARTBEAT_PERIOD
+        self._sent_at: dict[int, float] = {}
+        self.chain_latency_s: list[float] = []
 
     def _heartbeats(self) -> None:
         now = time.monotonic()
@@ -79,6 +81,9 @@ class VehicleServer:
     def _report(self) -> None:
         reported, velocity = measure(self.x, self.x_prev, self.period)
         stamp = self.k * self.period_ms
+        self._sent_at.setdefault(stamp, time.monotonic())
+        for old in [s for s in self._sent_at if s < stamp - 50 * self.period_ms]:
+            del self._sent_at[old]
         for a, i in enumerate(self.ids):
             ep = self.endpoints[i]
             ep.send(ep.mav.local_position_ned_encode(stamp, *three(reported[a]), *three(velocity[a])))
@@ -91,7 +96,10 @@ class VehicleServer:
             vid = next(i for i, e in self.endpoints.items() if e is ep)
             for msg in ep.receive():
                 if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
-                    got[vid] = (int(msg.time_boot_ms), np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
+                    stamp = int(msg.time_boot_ms)
+                    got[vid] = (stamp, np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
+                    if stamp in self._sent_at:  # telemetry out -> this vehicle's command back
+                        self.chain_latency_s.append(time.monotonic() - self._sent_at[stamp])
         return got
 
     def _integrate_period(self) -> None:
@@ -164,6 +172,7 @@ class VehicleServer:
             "min_h": {i: [float(v) for v in self.monitor.min_h[a]] for a, i in enumerate(ids)},
             "min_distance": float(self.monitor.min_distance) if np.isfinite(self.monitor.min_distance) else None,
             "bad_datagrams": sum(ep.bad_datagrams for ep in self.endpoints.values()),
+            "chain_latency_ms": [round(v * 1e3, 4) for v in self.chain_latency_s],
         }
 
     def close(self) -> None:

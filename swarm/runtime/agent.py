@@ -95,7 +95,9 @@ class AgentNode:
         return callback
 
     def _check_tick(self, k: int, newest: int) -> None:
-        if k > self.latest_tick + FUTURE_TICKS and self.latest_tick >= 0:
+        """Reject ticks older than the newest accepted one from the same source, or too far ahead
+        of this agent's own telemetry (a forged tick must not freeze the lockstep)."""
+        if k > max(self.latest_tick, 0) + FUTURE_TICKS:
             raise Rejected("future_tick")
         if k < newest:
             raise Rejected("stale")
@@ -114,7 +116,8 @@ class AgentNode:
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
         msg = decode_telemetry(payload, sender, self.n)
         with self.cond:
-            self._check_tick(msg.k, max(self.telemetry, default=-1))
+            if msg.k < max(self.telemetry, default=-1):
+                raise Rejected("stale")
             self.telemetry[msg.k] = msg
             self.latest_tick = max(self.latest_tick, msg.k)
             self.counts["telemetry"] += 1
@@ -123,6 +126,7 @@ class AgentNode:
     def _on_nearby(self, payload: bytes, sender: int) -> None:
         msg = decode_nearby(payload, sender, self.n, self.vehicles)
         with self.cond:
+            self._check_tick(msg.k, max(self.nearby, default=-1))
             self.nearby[msg.k] = msg
             self.counts["nearby"] += 1
             self.cond.notify_all()

@@ -17,6 +17,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import zenoh
@@ -128,8 +129,12 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
 
 
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
-              quiet: bool = False) -> int:
-    """One networked run; returns the exit status (0 = completed)."""
+              quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None) -> int:
+    """One networked run; returns the exit status (0 = completed).
+
+    ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
+    sample CPU and memory with it).
+    """
     asm = assemble(scenario)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "logs").mkdir(exist_ok=True)
@@ -159,10 +164,9 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 launch.start("gateway", ["gateway", *common, *zenoh_args, "--ports", ports, "--clock", clock], False)
                 for i in asm.ids:
                     launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock], True)
-                if not quiet:
-                    print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, router {router}, pids {launch.pids()}",
-                          flush=True)
-                status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted)
+                print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, router {router}, pids {launch.pids()}",
+                      flush=True)
+                status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted, every_second)
             finally:
                 launch.stop_all()
                 time.sleep(0.2)
@@ -180,7 +184,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     return status
 
 
-def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, quiet: bool, interrupted) -> int:
+def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, quiet: bool, interrupted,
+           every_second: Callable[[dict[str, int]], None] | None) -> int:
     last_counts: dict = {}
     last_print = time.monotonic()
     last_change, last_total = time.monotonic(), 0
@@ -203,6 +208,9 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, q
         elif now - last_change > STALL_S:
             print(f"no message for {STALL_S:.0f} s: stopping the run", file=sys.stderr, flush=True)
             return 1
-        if not quiet and now - last_print >= 1.0:
-            print(_progress(rec, scenario, asm, swarm, last_counts, now - last_print), flush=True)
+        if now - last_print >= 1.0:
+            if every_second is not None:
+                every_second({c.name: c.proc.pid for c in launch.children})
+            if not quiet:
+                print(_progress(rec, scenario, asm, swarm, last_counts, now - last_print), flush=True)
             last_print = now

@@ -36,6 +36,7 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     q = asm.controller(ids[0]).theta.shape[1]
     states: dict[int, dict[int, Any]] = {i: {} for i in ids}
     stats: dict[int, dict[str, Any]] = {}
+    expected_ticks = int(round(s.simulation.duration / s.control_period))
     for _, key, payload in read_recording(path):
         parts = key.split("/")
         if len(parts) != 5 or parts[2] != "agent" or not parts[3].isdigit() or int(parts[3]) not in index:
@@ -44,7 +45,8 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
         try:
             if parts[4] == "state":
                 msg = decode_state(payload, sender, s.n, s.m, q)
-                states[sender][msg.k] = msg
+                if msg.k < expected_ticks:  # the first message of a tick is the one the neighbours used
+                    states[sender].setdefault(msg.k, msg)
             elif parts[4] == "stats":
                 stats[sender] = decode_stats(payload, sender).counters
         except Rejected:

@@ -1,0 +1,389 @@
+"""``swarm bench net``: the telemetry-to-command chain vs a bare Zenoh round trip, and scaling in N.
+
+Three figures, all on loopback:
+
+- the chain latency of a networked wall-clock run: the plant sends a vehicle's telemetry report
+  and receives that vehicle's setpoint for the same tick (plant -> MAVLink -> gateway -> Zenoh ->
+  agent -> Zenoh -> gateway -> MAVLink -> plant);
+- its baseline, a bare Zenoh ping-pong between two processes, each a peer of one router, as every
+  swarm node is;
+- scaling: N agents (ring plus chords, about 1.5 N edges) at 50 Hz for N in ``sizes``, with the
+  share of missed control ticks, CPU and memory per agent process and the state-message rate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import queue
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from swarm.runtime.launcher import free_port, run_swarm
+from swarm.runtime.session import router_config, session_config
+from swarm.scenario import load_scenario, parse_scenario
+
+TEMPLATE = Path(__file__).resolve().parents[2] / "deploy" / "scenarios" / "rates" / "ring_50hz.toml"
+PING_KEY = "bench/ping"
+PONG_KEY = "bench/pong"
+PAYLOAD_BYTES = 280  # about one encoded state message (n = m = 2)
+WARMUP = 200
+REPLY_TIMEOUT_S = 1.0
+CONNECT_TIMEOUT_S = 20.0
+CHILD_EXIT_S = 5.0
+SPACING_M = 3.0
+SHIFT_M = (4.0, 3.0)
+STEADY_MARGIN_S = 1.0
+SCALE_KEYS = ("missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges")
+
+
+def _percentiles_ms(samples_s: list[float]) -> dict[str, float]:
+    arr = np.asarray(samples_s, dtype=float) * 1e3
+    return {"p50": float(np.percentile(arr, 50)), "p99": float(np.percentile(arr, 99))}
+
+
+# ---- bare Zenoh round trip ------------------------------------------------------------------
+
+def echo(router: str) -> None:
+    """Child side of :func:`zenoh_rtt`: put every sample of ``bench/ping`` on ``bench/pong``.
+
+    Runs until its standard input closes (the parent is done or gone).
+
+    Parameters
+    ----------
+    router : str
+        Zenoh endpoint of the router, e.g. ``tcp/127.0.0.1:7447``.
+    """
+    with zenoh.open(session_config("peer", [router])) as session:
+        pong = session.declare_publisher(PONG_KEY)
+        ping = session.declare_subscriber(PING_KEY, lambda sample: pong.put(bytes(sample.payload)))
+        sys.stdin.read()
+        ping.undeclare()
+        pong.undeclare()
+
+
+def _start_echo(router: str) -> subprocess.Popen:
+    code = "import sys; from swarm.bench.net import echo; echo(sys.argv[1])"
+    return subprocess.Popen([sys.executable, "-c", code, router], stdin=subprocess.PIPE,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _stop_echo(proc: subprocess.Popen) -> str:
+    """Close the child's input, kill it if it does not exit; returns its standard error."""
+    try:
+        _, err = proc.communicate(timeout=CHILD_EXIT_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate(timeout=CHILD_EXIT_S)
+    return err.decode(errors="replace")
+
+
+def _ping(pub: zenoh.Publisher, pongs: queue.SimpleQueue, seq: int, timeout: float) -> float | None:
+    """One round trip (s), or None when no matching pong came within ``timeout`` (s)."""
+    payload = seq.to_bytes(8, "little") + bytes(PAYLOAD_BYTES - 8)
+    t0 = time.perf_counter()
+    pub.put(payload)
+    deadline = t0 + timeout
+    while (left := deadline - time.perf_counter()) > 0:
+        try:
+            reply = pongs.get(timeout=left)
+        except queue.Empty:
+            return None
+        if reply[:8] == payload[:8]:
+            return time.perf_counter() - t0
+    return None
+
+
+def _wait_for_route(pub: zenoh.Publisher, pongs: queue.SimpleQueue, proc: subprocess.Popen) -> int:
+    """Ping until the first pong (the child is up and routed); returns the next sequence number."""
+    deadline = time.monotonic() + CONNECT_TIMEOUT_S
+    seq = 0
+    while time.monotonic() < deadline and proc.poll() is None:
+        seq += 1
+        if _ping(pub, pongs, seq, 0.1) is not None:
+            return seq + 1
+    raise RuntimeError(f"no pong within {CONNECT_TIMEOUT_S:.0f} s (echo process exit status {proc.poll()})")
+
+
+def zenoh_rtt(samples: int = 2000) -> dict[str, float]:
+    """Round-trip time of a bare Zenoh put / subscribe / put back between two processes.
+
+    An in-process router on a free loopback port, this process and an echo child as its peers,
+    payloads the size of a state message, one ping in flight at a time after a warm-up.
+
+    Parameters
+    ----------
+    samples : int
+        Round trips measured.
+
+    Returns
+    -------
+    dict
+        ``{"p50": ms, "p99": ms}``.
+
+    Raises
+    ------
+    RuntimeError
+        The echo never answered, or a ping went unanswered for ``REPLY_TIMEOUT_S``.
+    """
+    router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    pongs: queue.SimpleQueue[bytes] = queue.SimpleQueue()
+    with zenoh.open(router_config([router])), zenoh.open(session_config("peer", [router])) as session:
+        pub = session.declare_publisher(PING_KEY)
+        sub = session.declare_subscriber(PONG_KEY, lambda sample: pongs.put(bytes(sample.payload)))
+        proc = _start_echo(router)
+        try:
+            seq = _wait_for_route(pub, pongs, proc)
+            rtts = []
+            for k in range(WARMUP + samples):
+                rtt = _ping(pub, pongs, seq + k, REPLY_TIMEOUT_S)
+                if rtt is None:
+                    raise RuntimeError(f"ping {k} unanswered for {REPLY_TIMEOUT_S:.0f} s")
+                if k >= WARMUP:
+                    rtts.append(rtt)
+        finally:
+            err = _stop_echo(proc)
+            sub.undeclare()
+            pub.undeclare()
+    if proc.returncode != 0:
+        raise RuntimeError(f"echo process exited with status {proc.returncode}: {err[-500:]}")
+    return _percentiles_ms(rtts)
+
+
+# ---- scenarios of N agents ------------------------------------------------------------------
+
+def ring_with_chords(ids: list[int]) -> list[list[int]]:
+    """Ring over ``ids`` plus a chord from each of the first half to its opposite, without duplicates.
+
+    About 1.5 N edges for N agents (exactly 1.5 N for even N >= 4).
+    """
+    n = len(ids)
+    pairs = [(a, (a + 1) % n) for a in range(n)] + [(a, a + n // 2) for a in range(n // 2)]
+    unique = list(dict.fromkeys(tuple(sorted((ids[a], ids[b]))) for a, b in pairs if a != b))
+    return [list(e) for e in unique]
+
+
+def scale_scenario(n_agents: int, duration: float = 10.0) -> dict[str, Any]:
+    """ring_50hz with ``n_agents`` agents: the scenario document (validated) of one scaling run.
+
+    Agents start on a square grid ``SPACING_M`` apart and fly to the same grid shifted by
+    ``SHIFT_M``; graph :func:`ring_with_chords`; no obstacles; the template's controller, 50 Hz
+    rate and inter-agent barrier (sensing through the gateway).
+
+    Parameters
+    ----------
+    n_agents : int
+        Number of agents (>= 2).
+    duration : float
+        Run length (s).
+    """
+    if n_agents < 2:
+        raise ValueError("a swarm benchmark needs at least 2 agents")
+    doc = tomllib.loads(TEMPLATE.read_text())
+    cols = math.ceil(math.sqrt(n_agents))
+    ids = list(range(1, n_agents + 1))
+    doc["name"] = f"bench/net_n{n_agents}"
+    doc["description"] = f"{n_agents} agents, ring plus chords, 50 Hz, no obstacles"
+    doc["agents"] = [{"id": i, "x0": [SPACING_M * (a % cols), SPACING_M * (a // cols)],
+                      "target": [SPACING_M * (a % cols) + SHIFT_M[0], SPACING_M * (a // cols) + SHIFT_M[1]]}
+                     for a, i in enumerate(ids)]
+    doc["graph"] = {"edges": ring_with_chords(ids)}
+    doc["obstacles"] = []
+    doc["simulation"] = {**doc["simulation"], "duration": float(duration), "control_rate": 50.0}
+    parse_scenario(doc, doc["name"])
+    return doc
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"no TOML form for {type(value).__name__}")
+
+
+def _is_table_array(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+
+
+def to_toml(doc: dict[str, Any]) -> str:
+    """TOML text of a scenario document: top-level tables and arrays of tables, nested tables inline."""
+    plain = [f"{k} = {_toml_value(v)}" for k, v in doc.items() if not isinstance(v, dict) and not _is_table_array(v)]
+    blocks = ["\n".join(plain)]
+    for key, value in doc.items():
+        if isinstance(value, dict):
+            blocks.append("\n".join([f"[{key}]", *(f"{k} = {_toml_value(v)}" for k, v in value.items())]))
+        elif _is_table_array(value):
+            blocks.extend("\n".join([f"[[{key}]]", *(f"{k} = {_toml_value(v)}" for k, v in item.items())])
+                          for item in value)
+    return "\n\n".join(blocks) + "\n"
+
+
+# ---- CPU and memory of the agent processes --------------------------------------------------
+
+def _cpu_s(pid: int) -> float:
+    """utime + stime of a process (s), from /proc/<pid>/stat."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _rss_kb(pid: int) -> int:
+    """Resident set size of a process (kB), 0 once it has exited."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return 0
+
+
+@dataclass
+class AgentSampler:
+    """``every_second`` callback of :func:`run_swarm`: CPU time and peak memory of every agent process."""
+
+    cpu: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    rss_kb: dict[str, int] = field(default_factory=dict)
+
+    def __call__(self, pids: dict[str, int]) -> None:
+        now = time.monotonic()
+        for name, pid in pids.items():
+            if not name.startswith("agent "):
+                continue
+            try:
+                cpu, rss = _cpu_s(pid), _rss_kb(pid)
+            except (FileNotFoundError, ProcessLookupError):
+                continue
+            self.cpu.setdefault(name, []).append((now, cpu))
+            self.rss_kb[name] = max(self.rss_kb.get(name, 0), rss)
+
+    def cpu_pct(self, window_s: float) -> float:
+        """Mean CPU use per agent (% of one core) over the last ``window_s`` seconds of samples.
+
+        Start-up (imports, sessions, waiting for the others) comes before that window when it is
+        the run's flight time less a margin.
+        """
+        shares = []
+        for readings in self.cpu.values():
+            end_t, end_cpu = readings[-1]
+            start_t, start_cpu = next((t, c) for t, c in readings if t >= end_t - window_s)
+            if end_t > start_t:
+                shares.append(100.0 * (end_cpu - start_cpu) / (end_t - start_t))
+        if not shares:
+            raise RuntimeError("fewer than two CPU samples per agent: the run was too short to measure")
+        return float(np.mean(shares))
+
+    def rss_mb(self) -> float:
+        """Mean over agents of each one's peak resident memory (MB)."""
+        return float(np.mean(list(self.rss_kb.values()))) / 1024.0
+
+
+# ---- runs -----------------------------------------------------------------------------------
+
+def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
+    """One wall-clock networked run of :func:`scale_scenario` in ``workdir/n<N>``.
+
+    Parameters
+    ----------
+    n_agents : int
+        Number of agents.
+    duration : float
+        Flight time (s); at least 3 s, so that CPU is sampled after start-up.
+    workdir : Path
+        Parent of the run directory.
+
+    Returns
+    -------
+    dict
+        ``missed_pct`` (% of control ticks missed), ``cpu_pct_per_agent`` (% of one core),
+        ``rss_mb_per_agent`` (peak, MB), ``msgs_per_s`` (state messages received by all agents
+        per second), ``edges``, ``chain_latency_ms`` (``{"p50", "p99"}``, ms).
+
+    Raises
+    ------
+    RuntimeError
+        The run did not complete (the launcher names the process that failed).
+    """
+    if duration < 3.0:
+        raise ValueError("duration must be at least 3 s")
+    run_dir = workdir / f"n{n_agents}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    doc = scale_scenario(n_agents, duration)
+    path = run_dir / "scenario.toml"
+    path.write_text(to_toml(doc))
+    sampler = AgentSampler()
+    status = run_swarm(load_scenario(path), path, [], run_dir, "wallclock", quiet=True, every_second=sampler)
+    if status != 0:
+        raise RuntimeError(f"N = {n_agents}: the run exited with status {status}; logs in {run_dir / 'logs'}")
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    plant = json.loads((run_dir / "plant.json").read_text())
+    missed = sum(metrics["missed_ticks"].values())
+    ticks = sum(metrics["ticks"].values())
+    received = sum(sum(by_source.values()) for by_source in metrics["messages_received"].values())
+    return {
+        "missed_pct": 100.0 * missed / max(ticks + missed, 1),
+        "cpu_pct_per_agent": sampler.cpu_pct(plant["final_t"] - STEADY_MARGIN_S),
+        "rss_mb_per_agent": sampler.rss_mb(),
+        "msgs_per_s": received / plant["final_t"],
+        "edges": len(doc["graph"]["edges"]),
+        "chain_latency_ms": _percentiles_ms([v / 1e3 for v in plant["chain_latency_ms"]]),
+    }
+
+
+def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
+              workdir: Path | None = None) -> dict[str, Any]:
+    """Every figure: Zenoh round-trip baseline first (idle machine), then one run per size.
+
+    Parameters
+    ----------
+    sizes : tuple of int
+        Swarm sizes N; the chain latency is the one of the smallest.
+    duration : float
+        Flight time of each run (s).
+    workdir : Path, optional
+        Where the run directories go; default a temporary directory, removed afterwards.
+
+    Returns
+    -------
+    dict
+        ``{"chain_latency_ms": {"p50", "p99"}, "zenoh_rtt_ms": {"p50", "p99"},
+        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges}}}``.
+    """
+    rtt = zenoh_rtt()
+    with tempfile.TemporaryDirectory(prefix="bench-net-") as tmp:
+        root = workdir or Path(tmp)
+        runs = {n: scale_run(n, duration, root) for n in sorted(sizes)}
+    return {
+        "chain_latency_ms": runs[min(runs)]["chain_latency_ms"],
+        "zenoh_rtt_ms": rtt,
+        "scale": {str(n): {k: run[k] for k in SCALE_KEYS} for n, run in runs.items()},
+    }
+
+
+def format_report(fig: dict[str, Any]) -> str:
+    """Human-readable table of :func:`bench_net`'s figures."""
+    chain, rtt = fig["chain_latency_ms"], fig["zenoh_rtt_ms"]
+    lines = [f"{'':46s}{'p50 (ms)':>10s}{'p99 (ms)':>10s}",
+             f"{'chain: telemetry out -> setpoint back':46s}{chain['p50']:10.3f}{chain['p99']:10.3f}",
+             f"{'baseline: bare Zenoh round trip, 2 processes':46s}{rtt['p50']:10.3f}{rtt['p99']:10.3f}",
+             "",
+             f"{'N':>4s}{'edges':>7s}{'msgs/s':>10s}{'msgs/s/edge':>13s}{'missed %':>10s}"
+             f"{'CPU %/agent':>13s}{'RSS MB/agent':>14s}"]
+    for n, row in fig["scale"].items():
+        lines.append(f"{n:>4s}{row['edges']:7d}{row['msgs_per_s']:10.0f}{row['msgs_per_s'] / row['edges']:13.1f}"
+                     f"{row['missed_pct']:10.2f}{row['cpu_pct_per_agent']:13.1f}{row['rss_mb_per_agent']:14.1f}")
+    return "\n".join(lines)

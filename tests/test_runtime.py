@@ -1,0 +1,205 @@
+"""The networked runtime as a user runs it: real processes, real Zenoh sessions, real MAVLink sockets."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import msgpack
+import numpy as np
+import pytest
+import zenoh
+
+from swarm.runtime.session import session_config
+from swarm.wire import state_key, telemetry_key
+
+from conftest import SCENARIOS, run_metrics
+
+RING = SCENARIOS / "paper" / "ring_adaptive_filter.toml"
+RING_50HZ = SCENARIOS / "rates" / "ring_50hz.toml"
+STARTED = re.compile(r"router (tcp/127\.0\.0\.1:\d+), pids \[([\d, ]+)\]")
+
+
+def start_run(scenario: Path, out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "swarm.cli", "run", str(scenario), "--out", str(out), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_started(proc: subprocess.Popen, timeout: float = 60.0) -> tuple[str, list[int]]:
+    """Read the launcher's output until it names its router and children."""
+    found: list = []
+
+    def reader():
+        for line in proc.stdout:
+            m = STARTED.search(line)
+            if m:
+                found.append((m.group(1), [int(p) for p in m.group(2).split(",")]))
+                break
+
+    t = threading.Thread(target=reader, daemon=True)
+    t.start()
+    t.join(timeout)
+    assert found, "the launcher did not report its children"
+    return found[0]
+
+
+def all_gone(pids: list[int], timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        alive = []
+        for pid in pids:
+            try:
+                os.kill(pid, 0)
+                alive.append(pid)
+            except ProcessLookupError:
+                pass
+        if not alive:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        pytest.fail(f"swarm run did not finish in {timeout} s: {err[-2000:]}")
+    return proc.returncode, out, err
+
+
+@pytest.mark.timeout(240)
+def test_lockstep_run_reproduces_the_simulator(tmp_path):
+    proc = start_run(RING, tmp_path, "--set", "simulation.duration=1.5", "--quiet")
+    _, pids = wait_started(proc)
+    code, _, err = finish(proc, 200)
+    assert code == 0, err
+    assert all_gone(pids)
+    net = json.loads((tmp_path / "metrics.json").read_text())
+    sim = run_metrics("paper/ring_adaptive_filter", overrides=("simulation.duration=1.5",))
+    for i in "1234":
+        assert np.allclose(net["final_positions"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
+    assert net["min_h"] == pytest.approx(sim["min_h"], abs=1e-6)
+    assert net["qp_solves"] == sim["qp_solves"]
+    # Each agent heard from its graph neighbours only, every tick.
+    neighbours = {"1": {"2", "4"}, "2": {"1", "3"}, "3": {"2", "4"}, "4": {"1", "3"}}
+    for agent, sources in net["messages_received"].items():
+        assert set(sources) == neighbours[agent]
+        assert all(count >= 1499 for count in sources.values())
+    assert net["ticks"] == {i: 1500 for i in "1234"}
+    assert all(not r for r in net["messages_rejected"].values())
+    for name in ("recording.msgpack", "plant.json", "trajectories.png", "barrier.png", "formation_error.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.timeout(120)
+def test_report_remakes_metrics_from_the_recording(tmp_path):
+    proc = start_run(RING_50HZ, tmp_path, "--set", "simulation.duration=2", "--quiet")
+    code, _, err = finish(proc, 100)
+    assert code == 0, err
+    first = json.loads((tmp_path / "metrics.json").read_text())
+    (tmp_path / "metrics.json").unlink()
+    done = subprocess.run([sys.executable, "-m", "swarm.cli", "report", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    again = json.loads((tmp_path / "metrics.json").read_text())
+    assert again["final_positions"] == first["final_positions"] and again["safe"] == first["safe"]
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_stops_every_process(tmp_path):
+    proc = start_run(RING, tmp_path, "--set", "simulation.duration=60")
+    _, pids = wait_started(proc)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    code, _, err = finish(proc, 60)
+    assert code == 130
+    assert "interrupted" in err
+    assert all_gone(pids)
+
+
+@pytest.mark.timeout(120)
+def test_a_killed_agent_stops_the_run_and_is_named(tmp_path):
+    proc = start_run(RING, tmp_path, "--set", "simulation.duration=60", "--quiet")
+    _, pids = wait_started(proc)
+    time.sleep(2.0)
+    agent3 = pids[2 + 3]  # router, plant, gateway, agents 1..4
+    os.kill(agent3, signal.SIGKILL)
+    code, _, err = finish(proc, 60)
+    assert code == 1
+    assert "agent 3 exited with status" in err
+    assert all_gone(pids)
+
+
+HOSTILE = {
+    "garbage": b"\xc1\xc1\xc1 not msgpack",
+    "not_a_map": msgpack.packb([1, 2, 3]),
+    "bad_version": msgpack.packb({"v": 7, "kind": "state", "id": 2}),
+}
+
+
+def hostile_states(sender: int) -> list[bytes]:
+    base = {"v": 1, "kind": "state", "id": sender, "k": 0, "t": 0.0, "x": [0.0, 0.0], "z": [0.0, 0.0],
+            "delta": [0.0, 0.0], "u": [0.0, 0.0], "theta": [0.0] * 16, "status": 0}
+    variants = [dict(base, x="a"), dict(base, z=[float("nan"), 0.0]), dict(base, x=[0.0] * 30000),
+                dict(base, id=sender + 1), dict(base, k=0), dict(base, k=10**9)]
+    return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
+
+
+def hostile_telemetry(vid: int) -> list[bytes]:
+    base = {"v": 1, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": [0.0, 0.0], "vel": [0.0, 0.0]}
+    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, x=[1e308 * 10, 0.0]), dict(base, id=vid + 1))]
+
+
+@pytest.mark.timeout(240)
+def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
+    overrides = ("simulation.duration=4",)
+    proc = start_run(RING_50HZ, tmp_path, *sum((["--set", o] for o in overrides), []), "--quiet")
+    router, pids = wait_started(proc)
+    swarm = "rates_ring_50hz"
+    with zenoh.open(session_config("peer", [router])) as attacker:
+        progress = []
+        watch = attacker.declare_subscriber(state_key(swarm, 1), lambda s: progress.append(1))
+        deadline = time.monotonic() + 120
+        while len(progress) < 5 and time.monotonic() < deadline:  # tick 0 is "old" from here on
+            time.sleep(0.01)
+        watch.undeclare()
+        while proc.poll() is None and time.monotonic() < deadline:
+            for agent in (1, 2, 3, 4):
+                for payload in hostile_states(agent):
+                    attacker.put(state_key(swarm, agent), payload)
+                for payload in hostile_telemetry(agent):
+                    attacker.put(telemetry_key(swarm, agent), payload)
+            time.sleep(0.02)
+    code, _, err = finish(proc, 100)
+    assert code == 0, err
+    assert all_gone(pids)
+    net = json.loads((tmp_path / "metrics.json").read_text())
+    reasons = set()
+    for counts in net["messages_rejected"].values():
+        reasons |= set(counts)
+    for expected in ("undecodable", "not_a_map", "bad_version", "bad_x", "not_finite", "too_large", "id_mismatch", "stale"):
+        assert expected in reasons, (expected, net["messages_rejected"])
+    assert net["safe"]
+    sim = run_metrics("rates/ring_50hz", overrides=overrides)
+    for i in "1234":  # every forged message was dropped: the run is the simulator's, to the bit
+        assert np.allclose(net["final_positions"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
+
+
+@pytest.mark.timeout(120)
+def test_wallclock_run_keeps_its_rate(tmp_path):
+    proc = start_run(RING_50HZ, tmp_path, "--clock", "wallclock", "--set", "simulation.duration=4", "--quiet")
+    _, pids = wait_started(proc)
+    code, _, err = finish(proc, 100)
+    assert code == 0, err
+    assert all_gone(pids)
+    net = json.loads((tmp_path / "metrics.json").read_text())
+    assert net["safe"]
+    ticks = sum(net["ticks"].values())
+    missed = sum(net["missed_ticks"].values())
+    assert ticks >= 4 * 190 and missed <= 0.05 * ticks

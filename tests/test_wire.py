@@ -1,0 +1,61 @@
+"""Wire format: round trips, and every malformed or hostile payload rejected with its reason."""
+
+import math
+
+import msgpack
+import numpy as np
+import pytest
+
+from swarm.wire import (CommandMsg, NearbyMsg, Rejected, StateMsg, TelemetryMsg, decode_command, decode_nearby,
+                        decode_state, decode_telemetry, encode_command, encode_nearby, encode_state, encode_telemetry)
+
+
+def state(**change) -> bytes:
+    doc = msgpack.unpackb(encode_state(StateMsg(2, 5, 0.1, np.ones(2), np.zeros(2), np.zeros(2), np.ones(2), np.arange(16.0), 1)))
+    doc.update(change)
+    return msgpack.packb(doc)
+
+
+def test_round_trips():
+    st = decode_state(state(), 2, 2, 2, 8)
+    assert st.k == 5 and np.array_equal(st.theta, np.arange(16.0)) and st.status == 1
+    tel = decode_telemetry(encode_telemetry(TelemetryMsg(3, 7, 0.14, np.array([1.5, -2.0]), np.array([0.1, 0.2]))), 3, 2)
+    assert np.array_equal(tel.v, [0.1, 0.2])
+    cmd = decode_command(encode_command(CommandMsg(1, 2, 0.04, np.array([1.0, 2.0]))), 1, 2)
+    assert np.array_equal(cmd.u, [1.0, 2.0])
+    near = decode_nearby(encode_nearby(NearbyMsg(1, 3, 0.06, {2: (np.ones(2), np.zeros(2))})), 1, 2, {1, 2, 3})
+    assert set(near.others) == {2}
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (b"\xc1\x00garbage", "undecodable"),
+    (msgpack.packb([1, 2, 3]), "not_a_map"),
+    (state(v=99), "bad_version"),
+    (state(kind="cmd"), "wrong_kind"),
+    (state(id=3), "id_mismatch"),
+    (state(id="2"), "bad_id"),
+    (state(k=-1), "bad_k"),
+    (state(k=1.5), "bad_k"),
+    (state(t=math.inf), "bad_t"),
+    (state(x="a"), "bad_x"),
+    (state(x=[1.0]), "bad_x"),
+    (state(x=[1.0, True]), "bad_x"),
+    (state(z=[float("nan"), 0.0]), "not_finite"),
+    (state(theta=[0.0] * 15), "bad_theta"),
+    (state(status=7), "bad_status"),
+    (state(x=[0.0] * 20000), "too_large"),
+])
+def test_state_rejections(payload, reason):
+    with pytest.raises(Rejected) as info:
+        decode_state(payload, 2, 2, 2, 8)
+    assert info.value.reason == reason
+
+
+def test_nearby_rejects_unknown_vehicles_and_bad_entries():
+    good = NearbyMsg(1, 3, 0.06, {9: (np.ones(2), np.zeros(2))})
+    with pytest.raises(Rejected, match="bad_nearby"):
+        decode_nearby(encode_nearby(good), 1, 2, {1, 2})
+    doc = msgpack.unpackb(encode_nearby(NearbyMsg(1, 3, 0.06, {2: (np.ones(2), np.zeros(2))})))
+    doc["others"] = [[2, [1.0], [0.0, 0.0]]]
+    with pytest.raises(Rejected, match="bad_nearby"):
+        decode_nearby(msgpack.packb(doc), 1, 2, {1, 2})
