@@ -1,0 +1,86 @@
+"""Two hosts in two network namespaces joined by a veth pair: router, plant and gateway on A, agents on B."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import SCENARIOS, run_metrics
+
+SCENARIO = SCENARIOS / "rates" / "ring_50hz.toml"
+OVERRIDES = ["--set", "simulation.duration=2"]
+A_ADDR, B_ADDR = "10.213.0.1", "10.213.0.2"
+
+
+def ip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True, timeout=10)
+
+
+@pytest.fixture
+def two_hosts():
+    if os.geteuid() != 0 or shutil.which("ip") is None:
+        pytest.skip("needs root and iproute2 to create network namespaces")
+    tag = str(os.getpid())[-5:]
+    a, b, va, vb = f"zsa{tag}", f"zsb{tag}", f"zva{tag}", f"zvb{tag}"
+    if ip("netns", "add", a).returncode != 0:
+        pytest.skip(f"cannot create network namespaces here: {ip('netns', 'add', a).stderr.strip()}")
+    try:
+        steps = [("netns", "add", b), ("link", "add", va, "type", "veth", "peer", "name", vb),
+                 ("link", "set", va, "netns", a), ("link", "set", vb, "netns", b),
+                 ("-n", a, "addr", "add", f"{A_ADDR}/24", "dev", va), ("-n", b, "addr", "add", f"{B_ADDR}/24", "dev", vb),
+                 ("-n", a, "link", "set", va, "up"), ("-n", b, "link", "set", vb, "up"),
+                 ("-n", a, "link", "set", "lo", "up"), ("-n", b, "link", "set", "lo", "up")]
+        for step in steps:
+            done = ip(*step)
+            if done.returncode != 0:
+                pytest.skip(f"cannot set up the veth pair: ip {' '.join(step)}: {done.stderr.strip()}")
+        yield a, b
+    finally:
+        ip("netns", "del", a)
+        ip("netns", "del", b)
+
+
+@pytest.mark.timeout(180)
+def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, tmp_path):
+    a, b = two_hosts
+    router = f"tcp/{A_ADDR}:7447"
+    ports = "14561,14562,14563,14564"
+    swarm = ["--swarm", "two_host"]
+    procs: list[subprocess.Popen] = []
+
+    def start(ns: str, *argv: str) -> subprocess.Popen:
+        log = open(tmp_path / f"{ns}-{len(procs)}.log", "wb")
+        p = subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, "-m", "swarm.cli", *argv],
+                             stdout=log, stderr=subprocess.STDOUT)
+        procs.append(p)
+        return p
+
+    try:
+        start(a, "router", "--listen", router)
+        time.sleep(1.5)
+        plant = start(a, "plant", "--scenario", str(SCENARIO), *OVERRIDES, "--ports", ports, "--out", str(tmp_path))
+        start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports,
+              "--connect", router, "--listen", f"tcp/{A_ADDR}:0")
+        agents = [start(b, "agent", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--id", str(i),
+                        "--connect", router, "--listen", f"tcp/{B_ADDR}:0") for i in (1, 2, 3, 4)]
+        for p in [plant, *agents]:
+            assert p.wait(timeout=150) == 0, "\n".join(f.read_text(errors="replace")[-400:] for f in tmp_path.glob("*.log"))
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    truth = json.loads((tmp_path / "plant.json").read_text())
+    sim = run_metrics("rates/ring_50hz", overrides=("simulation.duration=2",))
+    for i in "1234":
+        assert np.allclose(truth["final_x"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
