@@ -203,3 +203,18 @@ def test_wallclock_run_keeps_its_rate(tmp_path):
     ticks = sum(net["ticks"].values())
     missed = sum(net["missed_ticks"].values())
     assert ticks >= 4 * 190 and missed <= 0.05 * ticks
+
+
+@pytest.mark.timeout(120)
+def test_monitor_shows_a_live_swarm(tmp_path):
+    proc = start_run(RING, tmp_path, "--set", "simulation.duration=60", "--quiet")
+    router, pids = wait_started(proc)
+    try:
+        mon = subprocess.run([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "paper_ring_adaptive_filter",
+                              "--connect", router, "--seconds", "4"], capture_output=True, text=True, timeout=60)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        finish(proc, 60)
+    assert mon.returncode == 0, mon.stderr
+    assert "4 agents" in mon.stdout and "agent   3  tick" in mon.stdout
+    assert all_gone(pids)
