@@ -16,7 +16,7 @@ import pytest
 import zenoh
 
 from swarm.runtime.session import session_config
-from swarm.wire import state_key, telemetry_key
+from swarm.wire import command_key, nearby_key, state_key, telemetry_key
 
 from conftest import SCENARIOS, run_metrics
 
@@ -156,6 +156,18 @@ def hostile_telemetry(vid: int) -> list[bytes]:
     return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, x=[1e308 * 10, 0.0]), dict(base, id=vid + 1))]
 
 
+def hostile_nearby(vid: int) -> list[bytes]:
+    base = {"v": 1, "kind": "nearby", "id": vid, "k": 0, "t": 0.0}
+    variants = [dict(base, others=[[99, [0.0, 0.0], [0.0, 0.0]]]), dict(base, others=[[2, [float("nan"), 0.0], [0.0, 0.0]]]),
+                dict(base, others="many"), dict(base, id=vid + 1, others=[])]
+    return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
+
+
+def hostile_commands(vid: int) -> list[bytes]:
+    base = {"v": 1, "kind": "cmd", "id": vid, "k": 0, "t": 0.0}
+    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, u=[1e9, float("inf")]), dict(base, id=vid + 1, u=[5.0, 5.0]))]
+
+
 @pytest.mark.timeout(240)
 def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
     overrides = ("simulation.duration=4",)
@@ -175,6 +187,10 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
                     attacker.put(state_key(swarm, agent), payload)
                 for payload in hostile_telemetry(agent):
                     attacker.put(telemetry_key(swarm, agent), payload)
+                for payload in hostile_nearby(agent):
+                    attacker.put(nearby_key(swarm, agent), payload)
+                for payload in hostile_commands(agent):  # what the gateway reads
+                    attacker.put(command_key(swarm, agent), payload)
             time.sleep(0.02)
     code, _, err = finish(proc, 100)
     assert code == 0, err
@@ -183,9 +199,12 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
     reasons = set()
     for counts in net["messages_rejected"].values():
         reasons |= set(counts)
-    for expected in ("undecodable", "not_a_map", "bad_version", "bad_x", "not_finite", "too_large", "id_mismatch", "stale"):
+    for expected in ("undecodable", "not_a_map", "bad_version", "bad_x", "not_finite", "too_large", "id_mismatch", "stale",
+                     "bad_nearby"):
         assert expected in reasons, (expected, net["messages_rejected"])
     assert net["safe"]
+    gateway_log = (tmp_path / "logs" / "gateway.log").read_text()
+    assert "rejected {" in gateway_log and "'id_mismatch'" in gateway_log and "'undecodable'" in gateway_log
     sim = run_metrics("rates/ring_50hz", overrides=overrides)
     for i in "1234":  # every forged message was dropped: the run is the simulator's, to the bit
         assert np.allclose(net["final_positions"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
