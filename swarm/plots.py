@@ -77,8 +77,8 @@ def plot_barriers(series: TimeSeries, path: Path, title: str) -> None:
         for a, i in enumerate(series.ids):
             ax.plot(series.t, series.h[:, a, :].min(axis=1), label=f"agent {i}")
         ax.set_yscale("symlog", linthresh=0.1)
+        ax.legend(fontsize=8)
     ax.axhline(0.0, color="k", lw=1)
-    ax.legend(fontsize=8)
     _finish_time_plot(fig, ax, path, title, "min_l h_l(x_i)")
 
 
