@@ -55,7 +55,10 @@ class Gateway:
         self.send_locks = {i: threading.Lock() for i in self.ids}
         self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i)) for i in self.ids}
         self.nearby_pubs = {i: session.declare_publisher(nearby_key(swarm, i)) for i in self.ids}
+        self.index = {i: a for a, i in enumerate(self.ids)}
         self.latest: dict[int, TelemetryMsg] = {}
+        self.positions = np.full((len(self.ids), self.n), np.nan)
+        self.velocities = np.zeros((len(self.ids), self.n))
         self.by_tick: dict[int, dict[int, TelemetryMsg]] = defaultdict(dict)
         self.last_command = {i: time.monotonic() for i in self.ids}
         self.zeroed = {i: False for i in self.ids}
@@ -88,13 +91,14 @@ class Gateway:
             self.counts["commands"] += 1
         return handle
 
-    def _publish_nearby(self, tick: dict[int, TelemetryMsg], vid: int) -> None:
-        own = tick.get(vid) or self.latest.get(vid)
-        if own is None or self.reach is None:
-            return
-        others = {j: (msg.x, msg.v) for j, msg in tick.items()
-                  if j != vid and float(np.linalg.norm(msg.x - own.x)) <= self.reach}
-        self.nearby_pubs[vid].put(encode_nearby(NearbyMsg(vid, own.k, own.t, others)))
+    def _publish_nearby(self, own: TelemetryMsg, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Vehicles within reach of ``own`` (positions/velocities (N, n) in id order, NaN if unknown)."""
+        a = self.index[own.id]
+        with np.errstate(invalid="ignore"):
+            near = np.linalg.norm(positions - positions[a], axis=1) <= self.reach
+        near[a] = False
+        others = {self.ids[j]: (positions[j], velocities[j]) for j in np.flatnonzero(near)}
+        self.nearby_pubs[own.id].put(encode_nearby(NearbyMsg(own.id, own.k, own.t, others)))
 
     def _on_telemetry(self, vid: int, msg) -> None:
         k = int(msg.time_boot_ms) // self.period_ms
@@ -103,16 +107,22 @@ class Gateway:
         self.latest[vid] = tel
         self.telemetry_pubs[vid].put(encode_telemetry(tel))
         self.counts["telemetry"] += 1
-        if self.clock == "lockstep":
+        if self.reach is None:
+            return
+        if self.clock == "lockstep":  # nearby of tick k once every vehicle has reported it
             tick = self.by_tick[k]
             tick[vid] = tel
             if len(tick) == len(self.ids):
-                for j in self.ids:
-                    self._publish_nearby(tick, j)
+                positions = np.array([tick[i].x for i in self.ids])
+                velocities = np.array([tick[i].v for i in self.ids])
+                for i in self.ids:
+                    self._publish_nearby(tick[i], positions, velocities)
                 for old in [t for t in self.by_tick if t <= k]:
                     del self.by_tick[old]
         else:
-            self._publish_nearby(self.latest, vid)
+            a = self.index[vid]
+            self.positions[a], self.velocities[a] = tel.x, tel.v
+            self._publish_nearby(tel, self.positions, self.velocities)
 
     def _watchdog(self) -> None:
         """Wall clock: zero velocity for vehicles whose command is older than the age limit."""

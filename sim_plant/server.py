@@ -38,6 +38,7 @@ from sim_plant.telemetry import measure
 
 HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
+STARTUP_TIMEOUT = 180.0
 RESEND_AFTER = 1.0
 
 
@@ -113,7 +114,7 @@ class VehicleServer:
 
     def wait_for_controllers(self) -> None:
         """Until every endpoint has heard from its controlling component (so it knows where to send)."""
-        deadline = time.monotonic() + LOCKSTEP_TIMEOUT
+        deadline = time.monotonic() + STARTUP_TIMEOUT
         while any(ep.peer is None for ep in self.endpoints.values()):
             if self.stop.is_set() or time.monotonic() > deadline:
                 raise TimeoutError("no gateway connected to every vehicle")

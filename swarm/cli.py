@@ -74,6 +74,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sizes(text: str) -> tuple[int, ...]:
+    return tuple(int(v) for v in text.split(","))
+
+
+def _cmd_bench_net(args: argparse.Namespace) -> int:
+    from swarm.bench.net import bench_net, format_report
+
+    fig = bench_net(args.sizes, args.duration)
+    print(json.dumps(fig) if args.json else format_report(fig))
+    return 0 if all("error" not in row for row in fig["scale"].values()) else 1
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from swarm.sim.compare import compare, markdown_table
 
@@ -163,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ports", required=True, help="comma-separated UDP ports of the vehicles, in id order")
     p.add_argument("--command-age-limit", type=float, default=0.5,
                    help="wall clock: zero velocity when a vehicle's last command is older (s)")
-    p.add_argument("--startup-timeout", type=float, default=60.0, help="wait this long for every agent (s)")
+    p.add_argument("--startup-timeout", type=float, default=170.0, help="wait this long for every agent (s)")
     p.set_defaults(func=_node("gateway.bridge"))
 
     p = sub.add_parser("router", help="a Zenoh router (Python); deploy/zenoh/router.json5 also suits zenohd")
@@ -186,6 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON line")
     b.add_argument("--scenario", type=Path, help="scenario to replay (default: the paper's ring with filter)")
     b.set_defaults(func=_cmd_bench)
+    b = bench.add_parser("net", help="telemetry -> command chain vs bare Zenoh round trip, and scaling in N")
+    b.add_argument("--json", action="store_true", help="print the figures as one JSON line")
+    b.add_argument("--sizes", type=_sizes, default=(4, 16, 32, 64), metavar="N,N,...",
+                   help="swarm sizes (default 4,16,32,64)")
+    b.add_argument("--duration", type=float, default=10.0, metavar="S", help="flight time of each run (s)")
+    b.set_defaults(func=_cmd_bench_net)
     return parser
 
 

@@ -32,7 +32,7 @@ class Recorder:
         Newest payload per key, for live progress.
     """
 
-    def __init__(self, session: zenoh.Session, swarm: str, path: Path):
+    def __init__(self, session: zenoh.Session, swarm: str, path: Path, kinds: tuple[str, ...] = RECORDED_KINDS):
         self.path = path
         self.start = time.monotonic()
         self.counts: Counter[str] = Counter()
@@ -41,7 +41,7 @@ class Recorder:
         self._file = path.open("wb")
         self._writer = threading.Thread(target=self._write, name="recorder-writer", daemon=True)
         self._writer.start()
-        self._subs = [session.declare_subscriber(f"swarm/{swarm}/{kind}", self._on_sample) for kind in RECORDED_KINDS]
+        self._subs = [session.declare_subscriber(f"swarm/{swarm}/{kind}", self._on_sample) for kind in kinds]
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)

@@ -13,10 +13,12 @@ key                                    publisher    payload
 ``swarm/<s>/alive/<role>/<id>``        every node   liveliness token (no payload)
 =====================================  ===========  ==========================================
 
-Every payload is a msgpack map with ``"v"`` (schema version), ``"id"`` (sender id, checked
-against the key), ``"k"`` (tick index), ``"t"`` (time, s) and its fields. Decoding checks the
-version, every type, shape and finite value and the sender id, and raises :class:`Rejected`
-with a short reason that the receiver counts; nothing malformed reaches the controller.
+Every payload is a msgpack map with ``"v"`` (schema version), ``"kind"``, ``"id"`` (sender id,
+checked against the key), ``"k"`` (tick index), ``"t"`` (time, s) and its fields; vectors are
+msgpack ``bin`` of little-endian float64 values (exact, and cheap to encode and check). Decoding
+checks the version, every type, length and finite value and the sender id, and raises
+:class:`Rejected` with a short reason that the receiver counts; nothing malformed reaches the
+controller.
 """
 
 from __future__ import annotations
@@ -124,8 +126,8 @@ def _pack(kind: str, body: dict[str, Any]) -> bytes:
     return msgpack.packb({**body, "v": SCHEMA_VERSION, "kind": kind}, use_bin_type=True)
 
 
-def _floats(arr: np.ndarray) -> list[float]:
-    return [float(v) for v in np.asarray(arr).reshape(-1)]
+def _floats(arr: np.ndarray) -> bytes:
+    return np.ascontiguousarray(arr, dtype="<f8").tobytes()
 
 
 def encode_state(m: StateMsg) -> bytes:
@@ -187,12 +189,10 @@ def _time(doc: dict[str, Any]) -> float:
 
 def _vector(doc: dict[str, Any] | list[Any], key: str | int, size: int) -> np.ndarray:
     val = doc[key] if isinstance(doc, list) else doc.get(key)
-    if not isinstance(val, list) or len(val) != size:
+    if not isinstance(val, bytes) or len(val) != 8 * size:
         raise Rejected(f"bad_{key}" if isinstance(key, str) else "bad_nearby")
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in val):
-        raise Rejected(f"bad_{key}" if isinstance(key, str) else "bad_nearby")
-    arr = np.array(val, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    arr = np.frombuffer(val, dtype="<f8").astype(float)
+    if not np.isfinite(arr).all():
         raise Rejected("not_finite")
     return arr
 

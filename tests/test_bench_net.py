@@ -10,7 +10,7 @@ from swarm.bench.net import SCALE_KEYS, scale_run, zenoh_rtt
 
 
 def _children_of(pid: int) -> list[str]:
-    return subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout.split()
+    return subprocess.run(["pgrep", "-P", str(pid)], check=False, capture_output=True, text=True).stdout.split()
 
 
 @pytest.mark.timeout(300)

@@ -35,7 +35,7 @@ def wait_started(proc: subprocess.Popen, timeout: float = 60.0) -> tuple[str, li
     found: list = []
 
     def reader():
-        for line in proc.stdout:
+        for line in proc.stderr:
             m = STARTED.search(line)
             if m:
                 found.append((m.group(1), [int(p) for p in m.group(2).split(",")]))
@@ -143,29 +143,35 @@ HOSTILE = {
 }
 
 
+def vec(*values: float) -> bytes:
+    return np.array(values, dtype="<f8").tobytes()
+
+
 def hostile_states(sender: int) -> list[bytes]:
-    base = {"v": 1, "kind": "state", "id": sender, "k": 0, "t": 0.0, "x": [0.0, 0.0], "z": [0.0, 0.0],
-            "delta": [0.0, 0.0], "u": [0.0, 0.0], "theta": [0.0] * 16, "status": 0}
-    variants = [dict(base, x="a"), dict(base, z=[float("nan"), 0.0]), dict(base, x=[0.0] * 30000),
-                dict(base, id=sender + 1), dict(base, k=0), dict(base, k=10**9)]
+    base = {"v": 1, "kind": "state", "id": sender, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "z": vec(0.0, 0.0),
+            "delta": vec(0.0, 0.0), "u": vec(0.0, 0.0), "theta": vec(*[0.0] * 16), "status": 0}
+    variants = [dict(base, x="a"), dict(base, z=vec(float("nan"), 0.0)), dict(base, x=vec(*[0.0] * 30000)),
+                dict(base, x=[0.0, 0.0]), dict(base, id=sender + 1), dict(base, k=0), dict(base, k=10**9)]
     return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
 
 
 def hostile_telemetry(vid: int) -> list[bytes]:
-    base = {"v": 1, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": [0.0, 0.0], "vel": [0.0, 0.0]}
-    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, x=[1e308 * 10, 0.0]), dict(base, id=vid + 1))]
+    base = {"v": 1, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "vel": vec(0.0, 0.0)}
+    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, x=vec(1e308 * 10, 0.0)), dict(base, id=vid + 1))]
 
 
 def hostile_nearby(vid: int) -> list[bytes]:
     base = {"v": 1, "kind": "nearby", "id": vid, "k": 0, "t": 0.0}
-    variants = [dict(base, others=[[99, [0.0, 0.0], [0.0, 0.0]]]), dict(base, others=[[2, [float("nan"), 0.0], [0.0, 0.0]]]),
+    variants = [dict(base, others=[[99, vec(0.0, 0.0), vec(0.0, 0.0)]]),
+                dict(base, others=[[2, vec(float("nan"), 0.0), vec(0.0, 0.0)]]),
                 dict(base, others="many"), dict(base, id=vid + 1, others=[])]
     return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
 
 
 def hostile_commands(vid: int) -> list[bytes]:
     base = {"v": 1, "kind": "cmd", "id": vid, "k": 0, "t": 0.0}
-    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, u=[1e9, float("inf")]), dict(base, id=vid + 1, u=[5.0, 5.0]))]
+    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, u=vec(1e9, float("inf"))),
+                                                               dict(base, id=vid + 1, u=vec(5.0, 5.0)))]
 
 
 @pytest.mark.timeout(240)

@@ -10,6 +10,10 @@ from swarm.wire import (CommandMsg, NearbyMsg, Rejected, StateMsg, TelemetryMsg,
                         decode_state, decode_telemetry, encode_command, encode_nearby, encode_state, encode_telemetry)
 
 
+def vec(*values: float) -> bytes:
+    return np.array(values, dtype="<f8").tobytes()
+
+
 def state(**change) -> bytes:
     doc = msgpack.unpackb(encode_state(StateMsg(2, 5, 0.1, np.ones(2), np.zeros(2), np.zeros(2), np.ones(2), np.arange(16.0), 1)))
     doc.update(change)
@@ -38,12 +42,14 @@ def test_round_trips():
     (state(k=1.5), "bad_k"),
     (state(t=math.inf), "bad_t"),
     (state(x="a"), "bad_x"),
-    (state(x=[1.0]), "bad_x"),
-    (state(x=[1.0, True]), "bad_x"),
-    (state(z=[float("nan"), 0.0]), "not_finite"),
-    (state(theta=[0.0] * 15), "bad_theta"),
+    (state(x=[1.0, 2.0]), "bad_x"),
+    (state(x=vec(1.0)), "bad_x"),
+    (state(x=vec(1.0, 2.0) + b"\x00"), "bad_x"),
+    (state(z=vec(float("nan"), 0.0)), "not_finite"),
+    (state(u=vec(float("inf"), 0.0)), "not_finite"),
+    (state(theta=vec(*[0.0] * 15)), "bad_theta"),
     (state(status=7), "bad_status"),
-    (state(x=[0.0] * 20000), "too_large"),
+    (state(x=vec(*[0.0] * 20000)), "too_large"),
 ])
 def test_state_rejections(payload, reason):
     with pytest.raises(Rejected) as info:
@@ -56,6 +62,6 @@ def test_nearby_rejects_unknown_vehicles_and_bad_entries():
     with pytest.raises(Rejected, match="bad_nearby"):
         decode_nearby(encode_nearby(good), 1, 2, {1, 2})
     doc = msgpack.unpackb(encode_nearby(NearbyMsg(1, 3, 0.06, {2: (np.ones(2), np.zeros(2))})))
-    doc["others"] = [[2, [1.0], [0.0, 0.0]]]
+    doc["others"] = [[2, vec(1.0), vec(0.0, 0.0)]]
     with pytest.raises(Rejected, match="bad_nearby"):
         decode_nearby(msgpack.packb(doc), 1, 2, {1, 2})

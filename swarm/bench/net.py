@@ -44,7 +44,10 @@ CONNECT_TIMEOUT_S = 20.0
 CHILD_EXIT_S = 5.0
 SPACING_M = 3.0
 SHIFT_M = (4.0, 3.0)
+SPEED_LIMIT_MPS = 10.0
+RATE_HZ = 50.0
 STEADY_MARGIN_S = 1.0
+INTERRUPTED = 130
 SCALE_KEYS = ("missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges")
 
 
@@ -174,33 +177,46 @@ def ring_with_chords(ids: list[int]) -> list[list[int]]:
     return [list(e) for e in unique]
 
 
+def _grid(n_agents: int) -> np.ndarray:
+    """``n_agents`` points of a square grid ``SPACING_M`` apart, centred on the origin (m), shape (N, 2)."""
+    cols = math.ceil(math.sqrt(n_agents))
+    rows = math.ceil(n_agents / cols)
+    a = np.arange(n_agents)
+    return SPACING_M * np.stack([a % cols - (cols - 1) / 2.0, a // cols - (rows - 1) / 2.0], axis=1)
+
+
 def scale_scenario(n_agents: int, duration: float = 10.0) -> dict[str, Any]:
     """ring_50hz with ``n_agents`` agents: the scenario document (validated) of one scaling run.
 
     Agents start on a square grid ``SPACING_M`` apart and fly to the same grid shifted by
-    ``SHIFT_M``; graph :func:`ring_with_chords`; no obstacles; the template's controller, 50 Hz
-    rate and inter-agent barrier (sensing through the gateway).
+    ``SHIFT_M``, both centred on the origin; graph :func:`ring_with_chords`; no obstacles; the
+    template's controller, rate (``RATE_HZ``) and inter-agent barrier (sensing through the gateway).
+    The template's plant is open-loop unstable: its drift grows with the distance from the origin,
+    and at the template's 5 m/s the outer agents of a large grid cannot overcome it, so the speed
+    limit is ``SPEED_LIMIT_MPS`` and the inter-agent margin grows with it (tube + v_max T).
 
     Parameters
     ----------
     n_agents : int
         Number of agents (>= 2).
     duration : float
-        Run length (s).
+        Flight time (s).
     """
     if n_agents < 2:
         raise ValueError("a swarm benchmark needs at least 2 agents")
     doc = tomllib.loads(TEMPLATE.read_text())
-    cols = math.ceil(math.sqrt(n_agents))
     ids = list(range(1, n_agents + 1))
+    grid = _grid(n_agents)
+    shift = np.asarray(SHIFT_M) / 2.0
     doc["name"] = f"bench/net_n{n_agents}"
     doc["description"] = f"{n_agents} agents, ring plus chords, 50 Hz, no obstacles"
-    doc["agents"] = [{"id": i, "x0": [SPACING_M * (a % cols), SPACING_M * (a // cols)],
-                      "target": [SPACING_M * (a % cols) + SHIFT_M[0], SPACING_M * (a // cols) + SHIFT_M[1]]}
-                     for a, i in enumerate(ids)]
+    doc["agents"] = [{"id": i, "x0": [float(v) for v in p - shift], "target": [float(v) for v in p + shift]}
+                     for i, p in zip(ids, grid)]
     doc["graph"] = {"edges": ring_with_chords(ids)}
     doc["obstacles"] = []
-    doc["simulation"] = {**doc["simulation"], "duration": float(duration), "control_rate": 50.0}
+    doc["simulation"] = {**doc["simulation"], "duration": float(duration), "control_rate": RATE_HZ}
+    doc["limits"] = {**doc["limits"], "speed": SPEED_LIMIT_MPS}
+    doc["interagent"] = {**doc["interagent"], "margin": doc["filter"]["tube"] + SPEED_LIMIT_MPS / RATE_HZ}
     parse_scenario(doc, doc["name"])
     return doc
 
@@ -236,7 +252,7 @@ def to_toml(doc: dict[str, Any]) -> str:
     return "\n\n".join(blocks) + "\n"
 
 
-# ---- CPU and memory of the agent processes --------------------------------------------------
+# ---- CPU and memory of the child processes --------------------------------------------------
 
 def _cpu_s(pid: int) -> float:
     """utime + stime of a process (s), from /proc/<pid>/stat."""
@@ -253,8 +269,8 @@ def _rss_kb(pid: int) -> int:
 
 
 @dataclass
-class AgentSampler:
-    """``every_second`` callback of :func:`run_swarm`: CPU time and peak memory of every agent process."""
+class ProcessSampler:
+    """``every_second`` callback of :func:`run_swarm`: CPU time and peak memory of every child process."""
 
     cpu: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     rss_kb: dict[str, int] = field(default_factory=dict)
@@ -262,8 +278,6 @@ class AgentSampler:
     def __call__(self, pids: dict[str, int]) -> None:
         now = time.monotonic()
         for name, pid in pids.items():
-            if not name.startswith("agent "):
-                continue
             try:
                 cpu, rss = _cpu_s(pid), _rss_kb(pid)
             except (FileNotFoundError, ProcessLookupError):
@@ -271,28 +285,37 @@ class AgentSampler:
             self.cpu.setdefault(name, []).append((now, cpu))
             self.rss_kb[name] = max(self.rss_kb.get(name, 0), rss)
 
-    def cpu_pct(self, window_s: float) -> float:
-        """Mean CPU use per agent (% of one core) over the last ``window_s`` seconds of samples.
+    def cpu_pct(self, prefix: str, window_s: float) -> float:
+        """Mean CPU use (% of one core) of the children named ``prefix...`` over the last ``window_s`` seconds.
 
         Start-up (imports, sessions, waiting for the others) comes before that window when it is
         the run's flight time less a margin.
         """
         shares = []
-        for readings in self.cpu.values():
+        for name, readings in self.cpu.items():
+            if not name.startswith(prefix):
+                continue
             end_t, end_cpu = readings[-1]
             start_t, start_cpu = next((t, c) for t, c in readings if t >= end_t - window_s)
             if end_t > start_t:
                 shares.append(100.0 * (end_cpu - start_cpu) / (end_t - start_t))
         if not shares:
-            raise RuntimeError("fewer than two CPU samples per agent: the run was too short to measure")
+            raise RuntimeError(f"fewer than two CPU samples of {prefix!r}: the run was too short to measure")
         return float(np.mean(shares))
 
-    def rss_mb(self) -> float:
-        """Mean over agents of each one's peak resident memory (MB)."""
-        return float(np.mean(list(self.rss_kb.values()))) / 1024.0
+    def rss_mb(self, prefix: str) -> float:
+        """Mean over the children named ``prefix...`` of each one's peak resident memory (MB)."""
+        return float(np.mean([kb for name, kb in self.rss_kb.items() if name.startswith(prefix)])) / 1024.0
 
 
 # ---- runs -----------------------------------------------------------------------------------
+
+def _failure(run_dir: Path, most: int = 3) -> str:
+    """The error lines (``swarm <node>: ...``) the run's processes logged, the first ``most`` of them."""
+    lines = [line for log in sorted((run_dir / "logs").glob("*.log"))
+             for line in log.read_text(errors="replace").splitlines() if line.startswith("swarm ")]
+    return "; ".join(lines[:most]) or f"see {run_dir / 'logs'}"
+
 
 def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
     """One wall-clock networked run of :func:`scale_scenario` in ``workdir/n<N>``.
@@ -311,12 +334,15 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
     dict
         ``missed_pct`` (% of control ticks missed), ``cpu_pct_per_agent`` (% of one core),
         ``rss_mb_per_agent`` (peak, MB), ``msgs_per_s`` (state messages received by all agents
-        per second), ``edges``, ``chain_latency_ms`` (``{"p50", "p99"}``, ms).
+        per second), ``edges``, ``gateway_cpu_pct`` (% of one core), ``chain_latency_ms``
+        (``{"p50", "p99"}``, ms).
 
     Raises
     ------
     RuntimeError
-        The run did not complete (the launcher names the process that failed).
+        The run did not complete; the message holds the errors its processes logged.
+    KeyboardInterrupt
+        The run was interrupted (Ctrl-C or SIGTERM).
     """
     if duration < 3.0:
         raise ValueError("duration must be at least 3 s")
@@ -325,19 +351,23 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
     doc = scale_scenario(n_agents, duration)
     path = run_dir / "scenario.toml"
     path.write_text(to_toml(doc))
-    sampler = AgentSampler()
-    status = run_swarm(load_scenario(path), path, [], run_dir, "wallclock", quiet=True, every_second=sampler)
+    sampler = ProcessSampler()
+    status = run_swarm(load_scenario(path), path, [], run_dir, "wallclock", quiet=True, every_second=sampler, record=False)
+    if status == INTERRUPTED:
+        raise KeyboardInterrupt
     if status != 0:
-        raise RuntimeError(f"N = {n_agents}: the run exited with status {status}; logs in {run_dir / 'logs'}")
+        raise RuntimeError(f"N = {n_agents}: the run exited with status {status}: {_failure(run_dir)}")
     metrics = json.loads((run_dir / "metrics.json").read_text())
     plant = json.loads((run_dir / "plant.json").read_text())
     missed = sum(metrics["missed_ticks"].values())
     ticks = sum(metrics["ticks"].values())
     received = sum(sum(by_source.values()) for by_source in metrics["messages_received"].values())
+    window = plant["final_t"] - STEADY_MARGIN_S
     return {
         "missed_pct": 100.0 * missed / max(ticks + missed, 1),
-        "cpu_pct_per_agent": sampler.cpu_pct(plant["final_t"] - STEADY_MARGIN_S),
-        "rss_mb_per_agent": sampler.rss_mb(),
+        "cpu_pct_per_agent": sampler.cpu_pct("agent ", window),
+        "rss_mb_per_agent": sampler.rss_mb("agent "),
+        "gateway_cpu_pct": sampler.cpu_pct("gateway", window),
         "msgs_per_s": received / plant["final_t"],
         "edges": len(doc["graph"]["edges"]),
         "chain_latency_ms": _percentiles_ms([v / 1e3 for v in plant["chain_latency_ms"]]),
@@ -361,29 +391,41 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
     -------
     dict
         ``{"chain_latency_ms": {"p50", "p99"}, "zenoh_rtt_ms": {"p50", "p99"},
-        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges}}}``.
+        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges}}}``;
+        a size whose run failed gets ``{"error": message}`` instead, and the chain latency is
+        None when every run failed.
     """
     rtt = zenoh_rtt()
+    runs: dict[int, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory(prefix="bench-net-") as tmp:
         root = workdir or Path(tmp)
-        runs = {n: scale_run(n, duration, root) for n in sorted(sizes)}
+        for n in sorted(sizes):
+            try:
+                runs[n] = scale_run(n, duration, root)
+            except RuntimeError as err:
+                runs[n] = {"error": str(err)}
+    done = [n for n, run in runs.items() if "error" not in run]
     return {
-        "chain_latency_ms": runs[min(runs)]["chain_latency_ms"],
+        "chain_latency_ms": runs[min(done)]["chain_latency_ms"] if done else None,
         "zenoh_rtt_ms": rtt,
-        "scale": {str(n): {k: run[k] for k in SCALE_KEYS} for n, run in runs.items()},
+        "scale": {str(n): run if "error" in run else {k: run[k] for k in SCALE_KEYS} for n, run in runs.items()},
     }
 
 
 def format_report(fig: dict[str, Any]) -> str:
     """Human-readable table of :func:`bench_net`'s figures."""
     chain, rtt = fig["chain_latency_ms"], fig["zenoh_rtt_ms"]
-    lines = [f"{'':46s}{'p50 (ms)':>10s}{'p99 (ms)':>10s}",
-             f"{'chain: telemetry out -> setpoint back':46s}{chain['p50']:10.3f}{chain['p99']:10.3f}",
-             f"{'baseline: bare Zenoh round trip, 2 processes':46s}{rtt['p50']:10.3f}{rtt['p99']:10.3f}",
-             "",
-             f"{'N':>4s}{'edges':>7s}{'msgs/s':>10s}{'msgs/s/edge':>13s}{'missed %':>10s}"
-             f"{'CPU %/agent':>13s}{'RSS MB/agent':>14s}"]
+    lines = [f"{'':46s}{'p50 (ms)':>10s}{'p99 (ms)':>10s}"]
+    if chain is not None:
+        lines.append(f"{'chain: telemetry out -> setpoint back':46s}{chain['p50']:10.3f}{chain['p99']:10.3f}")
+    lines += [f"{'baseline: bare Zenoh round trip, 2 processes':46s}{rtt['p50']:10.3f}{rtt['p99']:10.3f}",
+              "",
+              (f"{'N':>4s}{'edges':>7s}{'msgs/s':>10s}{'msgs/s/edge':>13s}{'missed %':>10s}"
+               f"{'CPU %/agent':>13s}{'RSS MB/agent':>14s}")]
     for n, row in fig["scale"].items():
+        if "error" in row:
+            lines.append(f"{n:>4s}  failed: {row['error']}")
+            continue
         lines.append(f"{n:>4s}{row['edges']:7d}{row['msgs_per_s']:10.0f}{row['msgs_per_s'] / row['edges']:13.1f}"
                      f"{row['missed_pct']:10.2f}{row['cpu_pct_per_agent']:13.1f}{row['rss_mb_per_agent']:14.1f}")
     return "\n".join(lines)

@@ -41,6 +41,8 @@ from swarm.wire import (CommandMsg, NearbyMsg, Rejected, StateMsg, StatsMsg, Tel
                         nearby_key, state_key, stats_key, telemetry_key)
 
 WAIT_TIMEOUT = 30.0
+STARTUP_TIMEOUT = 180.0
+END_GRACE = 1.0
 FUTURE_TICKS = 2
 
 
@@ -171,7 +173,7 @@ class AgentNode:
                 def ready() -> bool:
                     return (self.stop.is_set() or (k in self.telemetry and (not self.sensing or k in self.nearby)
                             and (k == 0 or all(k - 1 in self.states[j] for j in self.neighbours))))
-                if not self.cond.wait_for(ready, WAIT_TIMEOUT):
+                if not self.cond.wait_for(ready, STARTUP_TIMEOUT if k == 0 else WAIT_TIMEOUT):
                     missing = [f"agent {j}" for j in self.neighbours if k > 0 and k - 1 not in self.states[j]]
                     missing += [] if k in self.telemetry else ["own telemetry"]
                     raise TimeoutError(f"tick {k}: waited {WAIT_TIMEOUT:.0f} s for {', '.join(missing) or 'nearby'}")
@@ -185,13 +187,24 @@ class AgentNode:
             self._step(k, tel, view, nearby)
 
     def run_wallclock(self) -> None:
+        """Step on each new telemetry report until the flight time is over (by the vehicle's clock,
+        or by the wall clock when the last reports do not come)."""
         done = -1
+        end_at = None  # monotonic time by which the flight is over
+        last_report = time.monotonic()
         while not self.stop.is_set() and done < self.ticks - 1:
             with self.cond:
-                if not self.cond.wait_for(lambda: self.stop.is_set() or self.latest_tick > done, WAIT_TIMEOUT):
-                    raise TimeoutError(f"no telemetry for {WAIT_TIMEOUT:.0f} s")
+                if not self.cond.wait_for(lambda: self.stop.is_set() or self.latest_tick > done, 0.25):
+                    now = time.monotonic()
+                    if end_at is not None and now > end_at:
+                        return
+                    limit = STARTUP_TIMEOUT if done < 0 else WAIT_TIMEOUT
+                    if now - last_report > limit:
+                        raise TimeoutError(f"no telemetry for {limit:.0f} s")
+                    continue
                 if self.stop.is_set():
                     return
+                last_report = time.monotonic()
                 k = self.latest_tick
                 self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
                 tel = self.telemetry[k]
@@ -206,6 +219,8 @@ class AgentNode:
                             self.counts["stale_links"] += 1
                 nearby = self.nearby[max(self.nearby)] if self.nearby else None
                 self._prune(k)
+                if end_at is None:
+                    end_at = last_report + (self.ticks - k) * self.period + END_GRACE
             self._step(k, tel, view, nearby)
             done = k
 

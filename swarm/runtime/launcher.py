@@ -23,14 +23,15 @@ import numpy as np
 import zenoh
 
 from swarm.assembly import assemble
-from swarm.recording import Recorder
-from swarm.runtime.report import write_report
+from swarm.recording import RECORDED_KINDS, Recorder
+from swarm.runtime.report import write_counters, write_report
 from swarm.runtime.session import session_config
 from swarm.scenario import Scenario
 from swarm.wire import Rejected, decode_telemetry, telemetry_key
 
 GRACE_S = 5.0
 STALL_S = 60.0
+STARTUP_S = 200.0
 PR_SET_PDEATHSIG = 1
 
 
@@ -129,11 +130,13 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
 
 
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
-              quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None) -> int:
+              quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
+              record: bool = True) -> int:
     """One networked run; returns the exit status (0 = completed).
 
     ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
-    sample CPU and memory with it).
+    sample CPU and memory with it). ``record=False`` records only the agents' final counters, so
+    that the launcher does not compete with the swarm for CPU; metrics.json then holds the counters.
     """
     asm = assemble(scenario)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -158,14 +161,14 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         r = launch.start("router", ["router", "--listen", router], must_finish=False)
         _wait_for_line(r.log, "router listening", r.proc, 20.0)
         with zenoh.open(session_config("peer", [router])) as session:
-            rec = Recorder(session, swarm, run_dir / "recording.msgpack")
+            rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else ("agent/*/stats",))
             try:
                 launch.start("plant", ["plant", *common, "--ports", ports, "--clock", clock, "--out", str(run_dir)], True)
                 launch.start("gateway", ["gateway", *common, *zenoh_args, "--ports", ports, "--clock", clock], False)
                 for i in asm.ids:
                     launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock], True)
                 print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, router {router}, pids {launch.pids()}",
-                      flush=True)
+                      file=sys.stderr, flush=True)
                 status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted, every_second)
             finally:
                 launch.stop_all()
@@ -175,7 +178,9 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         launch.stop_all()
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    if status == 0:
+    if status == 0 and not record:
+        write_counters(run_dir)
+    elif status == 0:
         metrics = write_report(run_dir)
         if not quiet:
             keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
@@ -205,8 +210,8 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, q
         now = time.monotonic()
         if total != last_total:
             last_change, last_total = now, total
-        elif now - last_change > STALL_S:
-            print(f"no message for {STALL_S:.0f} s: stopping the run", file=sys.stderr, flush=True)
+        elif now - last_change > (STARTUP_S if total == 0 else STALL_S):
+            print(f"no message for {now - last_change:.0f} s: stopping the run", file=sys.stderr, flush=True)
             return 1
         if now - last_print >= 1.0:
             if every_second is not None:

@@ -96,14 +96,33 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     )
     metrics["scenario"] = s.name
     metrics["law"] = s.controller.law
-    metrics["commands_clipped"] = sum(c.get("commands_clipped", 0) for c in stats.values())
-    metrics["parameter_projections"] = sum(c.get("parameter_projections", 0) for c in stats.values())
-    metrics["messages_received"] = {str(i): stats.get(i, {}).get("messages_received", {}) for i in asm.ids}
-    metrics["messages_rejected"] = {str(i): stats.get(i, {}).get("messages_rejected", {}) for i in asm.ids}
-    metrics["ticks"] = {str(i): stats.get(i, {}).get("ticks", 0) for i in asm.ids}
-    metrics["missed_ticks"] = {str(i): stats.get(i, {}).get("missed_ticks", 0) for i in asm.ids}
-    metrics["agents_reporting"] = sorted(stats)
+    metrics.update(network_counters(asm, stats))
     return metrics, series
+
+
+def network_counters(asm: Assembly, stats: dict[int, dict[str, Any]]) -> dict[str, Any]:
+    """The networked run's own metrics, from the agents' final counters."""
+    def per_agent(key: str, empty: Any) -> dict[str, Any]:
+        return {str(i): stats.get(i, {}).get(key, empty) for i in asm.ids}
+
+    return {
+        "commands_clipped": sum(c.get("commands_clipped", 0) for c in stats.values()),
+        "parameter_projections": sum(c.get("parameter_projections", 0) for c in stats.values()),
+        "messages_received": per_agent("messages_received", {}),
+        "messages_rejected": per_agent("messages_rejected", {}),
+        "ticks": per_agent("ticks", 0),
+        "missed_ticks": per_agent("missed_ticks", 0),
+        "agents_reporting": sorted(stats),
+    }
+
+
+def write_counters(run_dir: Path) -> dict[str, Any]:
+    """metrics.json with the networked counters only (a run recorded without its data messages)."""
+    asm = assemble(load_run_scenario(run_dir))
+    _, stats = series_from_recording(asm, run_dir / "recording.msgpack")
+    counters = network_counters(asm, stats)
+    (run_dir / "metrics.json").write_text(json.dumps(counters, indent=2) + "\n")
+    return counters
 
 
 def write_report(run_dir: Path, plots: bool = True) -> dict[str, Any]:
