@@ -131,12 +131,14 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
 
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
               quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
-              record: bool = True) -> int:
+              record: bool = True, session_mode: str = "peer") -> int:
     """One networked run; returns the exit status (0 = completed).
 
     ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
     sample CPU and memory with it). ``record=False`` records only the agents' final counters, so
     that the launcher does not compete with the swarm for CPU; metrics.json then holds the counters.
+    ``session_mode`` is the Zenoh mode of the gateway and the agents: ``peer`` (direct links between
+    peers, lowest latency) or ``client`` (one link each, through the router: less work per process).
     """
     asm = assemble(scenario)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -146,7 +148,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     ports = ",".join(str(free_port(socket.SOCK_DGRAM)) for _ in asm.ids)
     common = ["--scenario", str(scenario_path), *sum((["--set", o] for o in overrides), [])]
-    zenoh_args = ["--connect", router, "--swarm", swarm]
+    zenoh_args = ["--connect", router, "--swarm", swarm, "--mode", session_mode]
     launch = Launch(run_dir)
     interrupted = False
 
