@@ -35,11 +35,24 @@ STARTUP_S = 200.0
 PR_SET_PDEATHSIG = 1
 
 
+def free_ports(kind: int, count: int) -> list[int]:
+    """``count`` distinct ports the kernel considers free on 127.0.0.1 (SOCK_STREAM or SOCK_DGRAM).
+
+    All sockets stay bound until every port is chosen, so the kernel cannot hand one out twice.
+    """
+    socks = [socket.socket(socket.AF_INET, kind) for _ in range(count)]
+    try:
+        for s in socks:
+            s.bind(("127.0.0.1", 0))
+        return [int(s.getsockname()[1]) for s in socks]
+    finally:
+        for s in socks:
+            s.close()
+
+
 def free_port(kind: int) -> int:
-    """A port the kernel considers free on 127.0.0.1 (SOCK_STREAM or SOCK_DGRAM)."""
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+    """One free port on 127.0.0.1."""
+    return free_ports(kind, 1)[0]
 
 
 def _die_with_parent() -> None:
@@ -146,7 +159,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
     swarm = scenario.name.replace("/", "_")
     router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
-    ports = ",".join(str(free_port(socket.SOCK_DGRAM)) for _ in asm.ids)
+    ports = ",".join(str(p) for p in free_ports(socket.SOCK_DGRAM, len(asm.ids)))
     common = ["--scenario", str(scenario_path), *sum((["--set", o] for o in overrides), [])]
     zenoh_args = ["--connect", router, "--swarm", swarm, "--mode", session_mode]
     launch = Launch(run_dir)
