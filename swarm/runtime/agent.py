@@ -27,7 +27,6 @@ import time
 from collections import Counter
 from typing import Any
 
-import numpy as np
 import zenoh
 
 from swarm.assembly import assemble
