@@ -17,7 +17,7 @@ from swarm.control.safety_buffer import EtaBarBuffer, ScheduleBuffer, corollary1
 from swarm.graph import Graph
 from swarm.obstacles import build_barriers
 from swarm.scenario import AgentSpec, EtaBarUpsilon, Scenario
-from swarm.sim.network import LinkDrop, NeighbourNetwork
+from swarm.sim.network import LinkDrop, LinkSchedule, NeighbourNetwork
 from sim_plant.copter_plant import CopterPlant
 from sim_plant.uncertain_plant import UncertainLinearPlant
 
@@ -152,14 +152,18 @@ class Assembly:
         )
         return AgentController(settings, self.x0[k], theta0)
 
+    def link_schedule(self) -> LinkSchedule:
+        """The scenario's scheduled link drops."""
+        return LinkSchedule(tuple(LinkDrop(frozenset(f.edge), f.start, math.inf if f.duration is None else f.start + f.duration)
+                                  for f in self.scenario.faults))
+
     def network(self) -> NeighbourNetwork:
         """The simulated delivery of neighbour data for this scenario."""
         s, period = self.scenario, self.scenario.control_period
         net = s.network
         every = 1 if net.neighbour_rate is None else int(round((1.0 / net.neighbour_rate) / period))
-        drops = [LinkDrop(frozenset(f.edge), f.start, math.inf if f.duration is None else f.start + f.duration) for f in s.faults]
         return NeighbourNetwork(self.graph, every, period if net.delay is None else net.delay, net.drop_probability,
-                                net.seed, net.age_limit, drops)
+                                net.seed, net.age_limit, self.link_schedule())
 
 
 def assemble(s: Scenario) -> Assembly:

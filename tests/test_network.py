@@ -6,7 +6,7 @@ import numpy as np
 
 from swarm.control.agent_controller import NeighbourData
 from swarm.graph import Graph
-from swarm.sim.network import LinkDrop, NeighbourNetwork
+from swarm.sim.network import LinkDrop, LinkSchedule, NeighbourNetwork
 
 LINE = Graph.from_edges([1, 2, 3], [[1, 2], [2, 3]])
 
@@ -16,7 +16,7 @@ def data(v: float) -> NeighbourData:
 
 
 def test_one_period_delay_and_no_wildcard():
-    net = NeighbourNetwork(LINE, 1, 0.02, 0.0, 0, None, [])
+    net = NeighbourNetwork(LINE, 1, 0.02, 0.0, 0, None, LinkSchedule())
     net.publish(0, 0.0, 1, data(1.0))
     assert net.view(0.0, 2) == {}  # not in the tick it was produced
     assert net.view(0.02, 2)[1].x[0] == 1.0
@@ -24,7 +24,7 @@ def test_one_period_delay_and_no_wildcard():
 
 
 def test_delay_longer_than_a_period():
-    net = NeighbourNetwork(LINE, 1, 0.05, 0.0, 0, None, [])
+    net = NeighbourNetwork(LINE, 1, 0.05, 0.0, 0, None, LinkSchedule())
     net.publish(0, 0.0, 2, data(2.0))
     assert net.view(0.04, 1) == {}
     assert 2 in net.view(0.05, 1)
@@ -32,7 +32,7 @@ def test_delay_longer_than_a_period():
 
 def test_loss_is_seeded_and_close_to_its_probability():
     def lost(seed):
-        net = NeighbourNetwork(LINE, 1, 0.01, 0.2, seed, None, [])
+        net = NeighbourNetwork(LINE, 1, 0.01, 0.2, seed, None, LinkSchedule())
         for k in range(2000):
             net.publish(k, k * 0.01, 2, data(0.0))
         return net.counters.lost, net.counters.sent
@@ -43,7 +43,7 @@ def test_loss_is_seeded_and_close_to_its_probability():
 
 
 def test_link_drop_and_age_limit():
-    drops = [LinkDrop(frozenset((1, 2)), 0.1, 0.3)]
+    drops = LinkSchedule((LinkDrop(frozenset((1, 2)), 0.1, 0.3),))
     net = NeighbourNetwork(LINE, 1, 0.01, 0.0, 0, 0.05, drops)
     for k in range(50):
         t = k * 0.01
@@ -58,7 +58,7 @@ def test_link_drop_and_age_limit():
 
 
 def test_publish_every_kth_tick():
-    net = NeighbourNetwork(LINE, 4, 0.01, 0.0, 0, None, [LinkDrop(frozenset((2, 3)), 0.0, math.inf)])
+    net = NeighbourNetwork(LINE, 4, 0.01, 0.0, 0, None, LinkSchedule((LinkDrop(frozenset((2, 3)), 0.0, math.inf),)))
     for k in range(8):
         net.publish(k, k * 0.01, 2, data(k))
     assert net.counters.sent == 4 and net.counters.blocked == 2

@@ -243,3 +243,25 @@ def test_monitor_shows_a_live_swarm(tmp_path):
     assert mon.returncode == 0, mon.stderr
     assert "4 agents" in mon.stdout and "agent   3  tick" in mon.stdout
     assert all_gone(pids)
+
+
+@pytest.mark.timeout(200)
+def test_link_faults_are_injected_and_the_lockstep_run_still_matches(tmp_path):
+    overrides = ("simulation.duration=5", "faults.0.start=1.0")
+    proc = start_run(SCENARIOS / "rates" / "line_split.toml", tmp_path, *sum((["--set", o] for o in overrides), []), "--quiet")
+    code, _, err = finish(proc, 180)
+    assert code == 0, err
+    net = json.loads((tmp_path / "metrics.json").read_text())
+    sim = run_metrics("rates/line_split", overrides=overrides)
+    for i in "1234":
+        assert np.allclose(net["final_positions"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
+    # 2 and 3 stopped hearing each other at t = 1 s (50 ticks in), the others did not.
+    assert net["messages_received"]["2"]["3"] < 60 and net["messages_received"]["2"]["1"] >= 249
+    assert net["safe"]
+
+
+def test_lockstep_refuses_random_loss(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "swarm.cli", "run", str(SCENARIOS / "rates" / "ring_20hz_lossy.toml"),
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "network.drop_probability: random loss is simulated by swarm sim only" in done.stderr

@@ -15,6 +15,11 @@ Clocks:
     Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
     younger than ``network.age_limit`` (older data counts as a dropped link). Reports that arrive
     while a step is still running are skipped and counted as missed ticks.
+
+Fault injection: the scenario's scheduled link drops (``[[faults]] kind = "link_drop"``) are applied
+by the receiving agent - a neighbour's state produced while the link is down is discarded (counted
+as ``fault_dropped``), exactly as ``swarm sim`` blocks it, so a lockstep run with link faults still
+reproduces the simulator. Random loss and extra delay (``[network]``) are the simulator's only.
 """
 
 from __future__ import annotations
@@ -45,6 +50,18 @@ END_GRACE = 1.0
 FUTURE_TICKS = 2
 
 
+def lockstep_problems(s: Scenario) -> list[str]:
+    """Network settings a lockstep run cannot reproduce (they need the simulator's seeded network)."""
+    net, out = s.network, []
+    if net.drop_probability:
+        out.append("network.drop_probability: random loss is simulated by swarm sim only (use --clock wallclock)")
+    if net.delay is not None and abs(net.delay - s.control_period) > 1e-12:
+        out.append("network.delay: a lockstep run delivers neighbour data exactly one control period late")
+    if net.neighbour_rate is not None and abs(1.0 / net.neighbour_rate - s.control_period) > 1e-12:
+        out.append("network.neighbour_rate: a lockstep run publishes neighbour data at the control rate")
+    return out
+
+
 class AgentNode:
     """The agent's Zenoh I/O around its :class:`AgentController`."""
 
@@ -63,6 +80,7 @@ class AgentNode:
         self.vehicles = set(asm.ids)
         self.sensing = scenario.interagent is not None and scenario.interagent.enabled
         self.age_limit = scenario.network.age_limit
+        self.links = asm.link_schedule()
         self.cond = threading.Condition()
         self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
         self.telemetry: dict[int, TelemetryMsg] = {}
@@ -105,6 +123,9 @@ class AgentNode:
 
     def _on_state(self, payload: bytes, sender: int) -> None:
         msg = decode_state(payload, sender, self.n, self.m, self.q)
+        if self.links.down(sender, self.id, msg.t):
+            self.counts["fault_dropped"] += 1
+            return
         with self.cond:
             known = self.states[sender]
             self._check_tick(msg.k, max(known, default=-1))
@@ -159,28 +180,48 @@ class AgentNode:
         self.counts["ticks"] += 1
 
     def _prune(self, k: int) -> None:
+        """Forget old ticks, but keep each neighbour's newest state (a dropped link reuses it)."""
         for known in self.states.values():
-            for old in [kk for kk in known if kk < k - 2]:
+            newest = max(known, default=-1)
+            for old in [kk for kk in known if kk < k - 2 and kk != newest]:
                 del known[old]
         for table in (self.telemetry, self.nearby):
             for old in [kk for kk in table if kk < k - 2]:
                 del table[old]
 
+    def _lockstep_view(self, k: int) -> dict[int, NeighbourData]:
+        """Neighbour data for tick k: each neighbour's newest state of a tick before k, unless it is
+        older than the age limit (the simulator's one-period-late delivery, link drops included)."""
+        view: dict[int, NeighbourData] = {}
+        t = k * self.period
+        for j in self.neighbours:
+            earlier = [kk for kk in self.states[j] if kk < k]
+            if not earlier:
+                continue
+            msg = self.states[j][max(earlier)][1]
+            if self.age_limit is not None and t - msg.t > self.age_limit + 1e-9:
+                self.counts["stale_links"] += 1
+                continue
+            view[j] = NeighbourData(msg.x, msg.z)
+        return view
+
     def run_lockstep(self) -> None:
         for k in range(self.ticks):
             with self.cond:
+                t_prev = (k - 1) * self.period
+                awaited = [j for j in self.neighbours if k > 0 and not self.links.down(j, self.id, t_prev)]
+
                 def ready() -> bool:
                     return (self.stop.is_set() or (k in self.telemetry and (not self.sensing or k in self.nearby)
-                            and (k == 0 or all(k - 1 in self.states[j] for j in self.neighbours))))
+                            and all(k - 1 in self.states[j] for j in awaited)))
                 if not self.cond.wait_for(ready, STARTUP_TIMEOUT if k == 0 else WAIT_TIMEOUT):
-                    missing = [f"agent {j}" for j in self.neighbours if k > 0 and k - 1 not in self.states[j]]
+                    missing = [f"agent {j}" for j in awaited if k - 1 not in self.states[j]]
                     missing += [] if k in self.telemetry else ["own telemetry"]
                     raise TimeoutError(f"tick {k}: waited {WAIT_TIMEOUT:.0f} s for {', '.join(missing) or 'nearby'}")
                 if self.stop.is_set():
                     return
                 tel = self.telemetry[k]
-                view = {} if k == 0 else {j: NeighbourData(self.states[j][k - 1][1].x, self.states[j][k - 1][1].z)
-                                          for j in self.neighbours}
+                view = self._lockstep_view(k)
                 nearby = self.nearby.get(k)
                 self._prune(k)
             self._step(k, tel, view, nearby)
@@ -227,7 +268,8 @@ class AgentNode:
         c = self.ctrl
         return {"messages_received": dict(self.received), "messages_rejected": dict(self.rejected),
                 "ticks": self.counts["ticks"], "missed_ticks": self.counts["missed_ticks"],
-                "stale_links": self.counts["stale_links"], "telemetry": self.counts["telemetry"],
+                "stale_links": self.counts["stale_links"], "fault_dropped": self.counts["fault_dropped"],
+                "telemetry": self.counts["telemetry"],
                 "qp_solves": c.filter.solves, "qp_infeasible": c.filter.infeasible,
                 "commands_clipped": c.clipped_commands, "parameter_projections": c.projections}
 

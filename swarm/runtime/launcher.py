@@ -24,6 +24,7 @@ import zenoh
 
 from swarm.assembly import assemble
 from swarm.recording import RECORDED_KINDS, Recorder
+from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime.session import session_config
 from swarm.scenario import Scenario
@@ -145,7 +146,7 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
               quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
               record: bool = True, session_mode: str = "peer") -> int:
-    """One networked run; returns the exit status (0 = completed).
+    """One networked run; returns the exit status (0 = completed, 2 = the scenario cannot run so).
 
     ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
     sample CPU and memory with it). ``record=False`` records only the agents' final counters, so
@@ -154,6 +155,10 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     peers, lowest latency) or ``client`` (one link each, through the router: less work per process).
     """
     asm = assemble(scenario)
+    problems = lockstep_problems(scenario) if clock == "lockstep" else []
+    if problems:
+        print("swarm run: " + "\n  ".join(["cannot run in lockstep:", *problems]), file=sys.stderr)
+        return 2
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "logs").mkdir(exist_ok=True)
     (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))

@@ -29,6 +29,18 @@ class LinkDrop:
     end: float
 
 
+@dataclass(frozen=True)
+class LinkSchedule:
+    """The scheduled link drops of a scenario (shared by the simulator and the agent processes)."""
+
+    drops: tuple[LinkDrop, ...] = ()
+
+    def down(self, a: int, b: int, t: float) -> bool:
+        """Whether a scheduled drop blocks edge {a, b} at time t (s)."""
+        edge = frozenset((a, b))
+        return any(d.edge == edge and d.start <= t + TIME_EPS < d.end for d in self.drops)
+
+
 @dataclass
 class LinkCounters:
     """Totals over a run, all directed links together."""
@@ -53,17 +65,17 @@ class NeighbourNetwork:
     seed : int
     age_limit : float or None
         Data older than this (s) is not used; None keeps the last message forever.
-    drops : list of LinkDrop
+    schedule : LinkSchedule
     """
 
     def __init__(self, graph: Graph, publish_every: int, delay: float, drop_probability: float, seed: int,
-                 age_limit: float | None, drops: list[LinkDrop]):
+                 age_limit: float | None, schedule: LinkSchedule):
         self.graph = graph
         self.publish_every = publish_every
         self.delay = delay
         self.drop_probability = drop_probability
         self.age_limit = age_limit
-        self.drops = drops
+        self.schedule = schedule
         self._rng = np.random.default_rng(seed)
         self._queues: dict[tuple[int, int], deque[tuple[float, float, NeighbourData]]] = {
             (j, i): deque() for i in graph.agent_ids for j in graph.neighbours(i)
@@ -71,18 +83,13 @@ class NeighbourNetwork:
         self._latest: dict[tuple[int, int], tuple[float, NeighbourData]] = {}
         self.counters = LinkCounters()
 
-    def link_down(self, a: int, b: int, t: float) -> bool:
-        """Whether a scheduled drop blocks edge {a, b} at time t."""
-        edge = frozenset((a, b))
-        return any(d.edge == edge and d.start <= t + TIME_EPS < d.end for d in self.drops)
-
     def publish(self, tick: int, t: float, sender: int, data: NeighbourData) -> None:
         """Agent ``sender`` publishes its state of time t (called every tick, in id order)."""
         if tick % self.publish_every:
             return
         for receiver in self.graph.neighbours(sender):
             self.counters.sent += 1
-            if self.link_down(sender, receiver, t):
+            if self.schedule.down(sender, receiver, t):
                 self.counters.blocked += 1
             elif self.drop_probability and self._rng.random() < self.drop_probability:
                 self.counters.lost += 1
