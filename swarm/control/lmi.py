@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from swarm.control.linalg import min_eig
 
@@ -45,6 +44,8 @@ def search_p_lmi(a_m: np.ndarray, m_mat: np.ndarray) -> np.ndarray | None:
         A feasible P (trace 1), or None when the best margin found is not positive for the
         first two blocks and non-negative for the third.
     """
+    from scipy.optimize import minimize  # heavy to load, and only designs that fail eq. (P b) need it
+
     n = a_m.shape[0]
     p0 = np.eye(n) / n
     x0 = p0[np.triu_indices(n)][:-1]
