@@ -229,13 +229,15 @@ class AgentController:
         b_mat = ref.b
 
         h_z = s.barriers.value(z)
-        rows, classes = self._rows(t, x, z, r, coupling_z, h_z, u0, theta2, sensed)
+        drift0 = ref.drift_without_delta(z, x, r, coupling_z)
+        rows, classes = self._rows(t, x, z, r, coupling_z, drift0, h_z, u0, theta2, sensed)
         status: FilterStatus | None = None
         delta = delta_star
         if rows is not None:
             result = self.filter.solve(delta_star, rows[0], rows[1], classes)
             delta, status = result.delta, result.status
-        self._last_drift = ref.drift_without_delta(z, x, r, coupling_z) - ref.b_theta @ delta
+        if isinstance(s.buffer, EtaBarBuffer):  # the only consumer of z' at the chosen Delta
+            self._last_drift = drift0 - ref.b_theta @ delta
 
         regressor = regressor0.copy()
         regressor[n:2 * n] -= delta
@@ -249,17 +251,19 @@ class AgentController:
         self.z = ref.step(z, x, r, coupling_z, delta)
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status)
 
-    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, r: np.ndarray, coupling_z: np.ndarray, h_z: np.ndarray,
-              u0: np.ndarray, theta2: np.ndarray, sensed: Mapping[int, SensedAgent] | None
+    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, r: np.ndarray, coupling_z: np.ndarray, drift0: np.ndarray,
+              h_z: np.ndarray, u0: np.ndarray, theta2: np.ndarray, sensed: Mapping[int, SensedAgent] | None
               ) -> tuple[tuple[np.ndarray, np.ndarray] | None, np.ndarray | None]:
-        """Every QP row of this step with its priority class, or (None, None) when there is none."""
+        """Every QP row of this step with its priority class, or (None, None) when there is none.
+
+        ``drift0`` is z' at Delta = 0, the motion of the continuous barrier condition.
+        """
         s = self.settings
         ref = s.reference
-        sampled = s.constraint == "sampled"
-        if sampled:
+        if s.constraint == "sampled":
             free, motion_map, scale = ref.free_step(z, x, r, coupling_z) - z, ref.step_map, ref.period
         else:
-            free, motion_map, scale = ref.drift_without_delta(z, x, r, coupling_z), ref.b_theta, 1.0
+            free, motion_map, scale = drift0, ref.b_theta, 1.0
         mats, vecs, classes = [], [], []
         if s.filter_enabled and len(s.barriers):
             inputs = BufferInputs(t, x, self._last_drift, self._last_regressor_norm)
@@ -290,12 +294,15 @@ class AgentController:
         """Inter-agent rows against every sensed agent within range."""
         pairs = self.settings.pairs
         assert pairs is not None
-        near = [a for j, a in sensed.items() if j != self.settings.agent_id
-                and float(np.linalg.norm(a.x - z)) <= pairs.sensing_radius]
-        if not near:
+        others = [a for j, a in sensed.items() if j != self.settings.agent_id]
+        if not others:
             return None
-        pos = np.array([a.x for a in near])
-        vel = np.array([a.v for a in near])
+        pos = np.array([a.x for a in others])
+        near = np.linalg.norm(pos - z, axis=1) <= pairs.sensing_radius
+        if not near.any():
+            return None
+        pos = pos[near]
+        vel = np.array([a.v for a in others])[near]
         diff = z - pos
         h = np.einsum("ki,ki->k", diff, diff) - pairs.distance**2
         grad = 2.0 * diff
