@@ -2,10 +2,10 @@
 
 One MAVLink link per vehicle. For each vehicle i the gateway
 
-- forwards LOCAL_POSITION_NED as ``vehicle/i/telemetry`` (tick k = time_boot_ms / period);
-- publishes ``vehicle/i/nearby``: the other vehicles within reach of i, from their telemetry of the
-  same tick (the proximity sensing the inter-agent barrier needs - agents read only their graph
-  neighbours' state);
+- forwards LOCAL_POSITION_NED as ``vehicle/i/telemetry`` (tick k = time_boot_ms / period) and,
+  when the swarm uses the inter-agent barrier, adds the other vehicles within reach of i from their
+  telemetry of the same tick (the proximity sensing the barrier needs - agents read only their graph
+  neighbours' state); in lockstep it then waits until every vehicle has reported the tick;
 - turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick;
 - in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
   zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T).
@@ -29,8 +29,7 @@ from swarm.assembly import agents_in_order
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, MavlinkUdp, heartbeat_message, three, wait_readable
 from swarm.runtime.session import config_from_args
 from swarm.scenario import load_scenario
-from swarm.wire import (NearbyMsg, Rejected, TelemetryMsg, alive_key, command_key, decode_command,
-                        encode_nearby, encode_telemetry, nearby_key, telemetry_key)
+from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_command, encode_telemetry, telemetry_key
 
 HEARTBEAT_PERIOD = 1.0
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
@@ -54,7 +53,6 @@ class Gateway:
         self.links = {i: MavlinkUdp(GCS_SYSTEM, GCS_COMPONENT, peer=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
         self.send_locks = {i: threading.Lock() for i in self.ids}
         self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i)) for i in self.ids}
-        self.nearby_pubs = {i: session.declare_publisher(nearby_key(swarm, i)) for i in self.ids}
         self.index = {i: a for a, i in enumerate(self.ids)}
         self.latest: dict[int, TelemetryMsg] = {}
         self.positions = np.full((len(self.ids), self.n), np.nan)
@@ -91,38 +89,39 @@ class Gateway:
             self.counts["commands"] += 1
         return handle
 
-    def _publish_nearby(self, own: TelemetryMsg, positions: np.ndarray, velocities: np.ndarray) -> None:
-        """Vehicles within reach of ``own`` (positions/velocities (N, n) in id order, NaN if unknown)."""
-        a = self.index[own.id]
-        with np.errstate(invalid="ignore"):
-            near = np.linalg.norm(positions - positions[a], axis=1) <= self.reach
-        near[a] = False
-        others = {self.ids[j]: (positions[j], velocities[j]) for j in np.flatnonzero(near)}
-        self.nearby_pubs[own.id].put(encode_nearby(NearbyMsg(own.id, own.k, own.t, others)))
+    def _publish(self, tel: TelemetryMsg, positions: np.ndarray | None = None, velocities: np.ndarray | None = None) -> None:
+        """Publish ``tel`` with the vehicles within reach (positions/velocities (N, n) in id order, NaN if
+        unknown; None when the swarm does not sense)."""
+        if positions is not None and velocities is not None and self.reach is not None:
+            a = self.index[tel.id]
+            with np.errstate(invalid="ignore"):
+                near = np.linalg.norm(positions - positions[a], axis=1) <= self.reach
+            near[a] = False
+            tel.others = {self.ids[j]: (positions[j], velocities[j]) for j in np.flatnonzero(near)}
+        self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
+        self.counts["telemetry"] += 1
 
     def _on_telemetry(self, vid: int, msg) -> None:
         k = int(msg.time_boot_ms) // self.period_ms
         tel = TelemetryMsg(vid, k, k * self.period, np.array([msg.x, msg.y, msg.z][: self.n], dtype=float),
                            np.array([msg.vx, msg.vy, msg.vz][: self.n], dtype=float))
         self.latest[vid] = tel
-        self.telemetry_pubs[vid].put(encode_telemetry(tel))
-        self.counts["telemetry"] += 1
         if self.reach is None:
-            return
-        if self.clock == "lockstep":  # nearby of tick k once every vehicle has reported it
+            self._publish(tel)
+        elif self.clock == "lockstep":  # tick k goes out once every vehicle has reported it
             tick = self.by_tick[k]
             tick[vid] = tel
             if len(tick) == len(self.ids):
                 positions = np.array([tick[i].x for i in self.ids])
                 velocities = np.array([tick[i].v for i in self.ids])
                 for i in self.ids:
-                    self._publish_nearby(tick[i], positions, velocities)
+                    self._publish(tick[i], positions, velocities)
                 for old in [t for t in self.by_tick if t <= k]:
                     del self.by_tick[old]
         else:
             a = self.index[vid]
             self.positions[a], self.velocities[a] = tel.x, tel.v
-            self._publish_nearby(tel, self.positions, self.velocities)
+            self._publish(tel, self.positions, self.velocities)
 
     def _watchdog(self) -> None:
         """Wall clock: zero velocity for vehicles whose command is older than the age limit."""

@@ -8,8 +8,7 @@ key                                    publisher    payload
 ``swarm/<s>/agent/<id>/state``         agent        :class:`StateMsg` (x, z, ... of tick k)
 ``swarm/<s>/agent/<id>/cmd``           agent        :class:`CommandMsg` (velocity command)
 ``swarm/<s>/agent/<id>/stats``         agent        :class:`StatsMsg` (counters, at exit)
-``swarm/<s>/vehicle/<id>/telemetry``   gateway      :class:`TelemetryMsg` (own state)
-``swarm/<s>/vehicle/<id>/nearby``      gateway      :class:`NearbyMsg` (other vehicles in range)
+``swarm/<s>/vehicle/<id>/telemetry``   gateway      :class:`TelemetryMsg` (own state, vehicles in range)
 ``swarm/<s>/alive/<role>/<id>``        every node   liveliness token (no payload)
 =====================================  ===========  ==========================================
 
@@ -32,7 +31,7 @@ import numpy as np
 
 SCHEMA_VERSION = 1
 MAX_PAYLOAD = 65536
-MAX_NEARBY = 256
+MAX_OTHERS = 256
 
 
 class Rejected(ValueError):
@@ -57,10 +56,6 @@ def stats_key(swarm: str, agent_id: int) -> str:
 
 def telemetry_key(swarm: str, vehicle_id: int) -> str:
     return f"swarm/{swarm}/vehicle/{vehicle_id}/telemetry"
-
-
-def nearby_key(swarm: str, vehicle_id: int) -> str:
-    return f"swarm/{swarm}/vehicle/{vehicle_id}/nearby"
 
 
 def alive_key(swarm: str, role: str, node_id: int | str) -> str:
@@ -95,22 +90,14 @@ class CommandMsg:
 
 @dataclass(slots=True)
 class TelemetryMsg:
-    """Vehicle i's measured state x (n,) and velocity v (n,) at tick k."""
+    """Vehicle i's measured state x (n,) and velocity v (n,) at tick k, and - when the swarm uses
+    the inter-agent barrier - the other vehicles in reach of it: ``others`` maps id -> (x, v)."""
 
     id: int
     k: int
     t: float
     x: np.ndarray
     v: np.ndarray
-
-
-@dataclass(slots=True)
-class NearbyMsg:
-    """Other vehicles' positions and velocities at tick k, ``others`` maps id -> (x, v)."""
-
-    id: int
-    k: int
-    t: float
     others: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
 
@@ -140,12 +127,8 @@ def encode_command(m: CommandMsg) -> bytes:
 
 
 def encode_telemetry(m: TelemetryMsg) -> bytes:
-    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v)})
-
-
-def encode_nearby(m: NearbyMsg) -> bytes:
-    return _pack("nearby", {"id": m.id, "k": m.k, "t": m.t,
-                            "others": [[j, _floats(x), _floats(v)] for j, (x, v) in sorted(m.others.items())]})
+    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v),
+                               "others": [[j, _floats(x), _floats(v)] for j, (x, v) in sorted(m.others.items())]})
 
 
 def encode_stats(m: StatsMsg) -> bytes:
@@ -190,7 +173,7 @@ def _time(doc: dict[str, Any]) -> float:
 def _vector(doc: dict[str, Any] | list[Any], key: str | int, size: int) -> np.ndarray:
     val = doc[key] if isinstance(doc, list) else doc.get(key)
     if not isinstance(val, bytes) or len(val) != 8 * size:
-        raise Rejected(f"bad_{key}" if isinstance(key, str) else "bad_nearby")
+        raise Rejected(f"bad_{key}" if isinstance(key, str) else "bad_others")
     arr = np.frombuffer(val, dtype="<f8").astype(float)
     if not np.isfinite(arr).all():
         raise Rejected("not_finite")
@@ -213,24 +196,19 @@ def decode_command(payload: bytes, sender: int, m: int) -> CommandMsg:
     return CommandMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "u", m))
 
 
-def decode_telemetry(payload: bytes, sender: int, n: int) -> TelemetryMsg:
-    """Validate telemetry of vehicle ``sender``."""
+def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> TelemetryMsg:
+    """Validate telemetry of vehicle ``sender``; every vehicle in ``others`` must be a known one."""
     doc = _load(payload, "telemetry", sender)
-    return TelemetryMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "x", n), _vector(doc, "vel", n))
-
-
-def decode_nearby(payload: bytes, sender: int, n: int, known: set[int]) -> NearbyMsg:
-    """Validate the nearby list for vehicle ``sender``; every listed id must be a known vehicle."""
-    doc = _load(payload, "nearby", sender)
     raw = doc.get("others")
-    if not isinstance(raw, list) or len(raw) > MAX_NEARBY:
-        raise Rejected("bad_nearby")
+    if not isinstance(raw, list) or len(raw) > MAX_OTHERS:
+        raise Rejected("bad_others")
     others: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for entry in raw:
-        if not isinstance(entry, list) or len(entry) != 3 or not isinstance(entry[0], int) or entry[0] not in known:
-            raise Rejected("bad_nearby")
+        if (not isinstance(entry, list) or len(entry) != 3 or not isinstance(entry[0], int)
+                or entry[0] not in known or entry[0] == sender):
+            raise Rejected("bad_others")
         others[entry[0]] = (_vector(entry, 1, n), _vector(entry, 2, n))
-    return NearbyMsg(doc["id"], _int(doc, "k"), _time(doc), others)
+    return TelemetryMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "x", n), _vector(doc, "vel", n), others)
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:

@@ -16,7 +16,7 @@ import pytest
 import zenoh
 
 from swarm.runtime.session import session_config
-from swarm.wire import command_key, nearby_key, state_key, telemetry_key
+from swarm.wire import command_key, state_key, telemetry_key
 
 from conftest import SCENARIOS, run_metrics
 
@@ -156,15 +156,10 @@ def hostile_states(sender: int) -> list[bytes]:
 
 
 def hostile_telemetry(vid: int) -> list[bytes]:
-    base = {"v": 1, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "vel": vec(0.0, 0.0)}
-    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, x=vec(1e308 * 10, 0.0)), dict(base, id=vid + 1))]
-
-
-def hostile_nearby(vid: int) -> list[bytes]:
-    base = {"v": 1, "kind": "nearby", "id": vid, "k": 0, "t": 0.0}
-    variants = [dict(base, others=[[99, vec(0.0, 0.0), vec(0.0, 0.0)]]),
-                dict(base, others=[[2, vec(float("nan"), 0.0), vec(0.0, 0.0)]]),
-                dict(base, others="many"), dict(base, id=vid + 1, others=[])]
+    base = {"v": 1, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "vel": vec(0.0, 0.0), "others": []}
+    other = vid % 4 + 1
+    variants = [dict(base, x=vec(1e308 * 10, 0.0)), dict(base, id=vid + 1), dict(base, others=[[99, vec(0.0, 0.0), vec(0.0, 0.0)]]),
+                dict(base, others=[[other, vec(float("nan"), 0.0), vec(0.0, 0.0)]]), dict(base, others="many")]
     return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
 
 
@@ -193,8 +188,6 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
                     attacker.put(state_key(swarm, agent), payload)
                 for payload in hostile_telemetry(agent):
                     attacker.put(telemetry_key(swarm, agent), payload)
-                for payload in hostile_nearby(agent):
-                    attacker.put(nearby_key(swarm, agent), payload)
                 for payload in hostile_commands(agent):  # what the gateway reads
                     attacker.put(command_key(swarm, agent), payload)
             time.sleep(0.02)
@@ -206,7 +199,7 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
     for counts in net["messages_rejected"].values():
         reasons |= set(counts)
     for expected in ("undecodable", "not_a_map", "bad_version", "bad_x", "not_finite", "too_large", "id_mismatch", "stale",
-                     "bad_nearby"):
+                     "bad_others"):
         assert expected in reasons, (expected, net["messages_rejected"])
     assert net["safe"]
     gateway_log = (tmp_path / "logs" / "gateway.log").read_text()

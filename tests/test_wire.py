@@ -6,8 +6,8 @@ import msgpack
 import numpy as np
 import pytest
 
-from swarm.wire import (CommandMsg, NearbyMsg, Rejected, StateMsg, TelemetryMsg, decode_command, decode_nearby,
-                        decode_state, decode_telemetry, encode_command, encode_nearby, encode_state, encode_telemetry)
+from swarm.wire import (CommandMsg, Rejected, StateMsg, TelemetryMsg, decode_command, decode_state, decode_telemetry,
+                        encode_command, encode_state, encode_telemetry)
 
 
 def vec(*values: float) -> bytes:
@@ -23,12 +23,13 @@ def state(**change) -> bytes:
 def test_round_trips():
     st = decode_state(state(), 2, 2, 2, 8)
     assert st.k == 5 and np.array_equal(st.theta, np.arange(16.0)) and st.status == 1
-    tel = decode_telemetry(encode_telemetry(TelemetryMsg(3, 7, 0.14, np.array([1.5, -2.0]), np.array([0.1, 0.2]))), 3, 2)
-    assert np.array_equal(tel.v, [0.1, 0.2])
+    tel = decode_telemetry(encode_telemetry(TelemetryMsg(3, 7, 0.14, np.array([1.5, -2.0]), np.array([0.1, 0.2]))), 3, 2, {3})
+    assert np.array_equal(tel.v, [0.1, 0.2]) and tel.others == {}
     cmd = decode_command(encode_command(CommandMsg(1, 2, 0.04, np.array([1.0, 2.0]))), 1, 2)
     assert np.array_equal(cmd.u, [1.0, 2.0])
-    near = decode_nearby(encode_nearby(NearbyMsg(1, 3, 0.06, {2: (np.ones(2), np.zeros(2))})), 1, 2, {1, 2, 3})
-    assert set(near.others) == {2}
+    near = decode_telemetry(encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), {2: (np.ones(2), np.zeros(2))})),
+                            1, 2, {1, 2, 3})
+    assert set(near.others) == {2} and np.array_equal(near.others[2][0], [1.0, 1.0])
 
 
 @pytest.mark.parametrize("payload, reason", [
@@ -57,11 +58,17 @@ def test_state_rejections(payload, reason):
     assert info.value.reason == reason
 
 
-def test_nearby_rejects_unknown_vehicles_and_bad_entries():
-    good = NearbyMsg(1, 3, 0.06, {9: (np.ones(2), np.zeros(2))})
-    with pytest.raises(Rejected, match="bad_nearby"):
-        decode_nearby(encode_nearby(good), 1, 2, {1, 2})
-    doc = msgpack.unpackb(encode_nearby(NearbyMsg(1, 3, 0.06, {2: (np.ones(2), np.zeros(2))})))
+def test_telemetry_rejects_unknown_vehicles_itself_and_bad_entries():
+    def tel(others):
+        return encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), others))
+
+    for payload in (tel({9: (np.ones(2), np.zeros(2))}), tel({1: (np.ones(2), np.zeros(2))})):
+        with pytest.raises(Rejected, match="bad_others"):
+            decode_telemetry(payload, 1, 2, {1, 2})
+    doc = msgpack.unpackb(tel({2: (np.ones(2), np.zeros(2))}))
     doc["others"] = [[2, vec(1.0), vec(0.0, 0.0)]]
-    with pytest.raises(Rejected, match="bad_nearby"):
-        decode_nearby(msgpack.packb(doc), 1, 2, {1, 2})
+    with pytest.raises(Rejected, match="bad_others"):
+        decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})
+    doc["others"] = "many"
+    with pytest.raises(Rejected, match="bad_others"):
+        decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})

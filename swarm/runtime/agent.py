@@ -1,16 +1,16 @@
 """``swarm agent``: one agent as its own OS process on one Zenoh session.
 
 The agent subscribes to the exact state keys of its graph neighbours (never a wildcard over
-agents), to its own vehicle's telemetry and, when the inter-agent barrier is on, to its vehicle's
-``nearby`` list; it publishes its state and its command, declares a liveliness token, and answers
+agents) and to its own vehicle's telemetry (which lists the vehicles in reach when the inter-agent
+barrier is on); it publishes its state and its command, declares a liveliness token, and answers
 queries on its state key with its latest state (for late joiners, which query their neighbours at
 start).  Every incoming message is validated (``swarm.wire``); rejects are counted by reason.
 
 Clocks:
 
 ``lockstep``
-    Tick k runs when the agent holds its telemetry of tick k (and nearby of tick k) and every
-    neighbour's state of tick k - 1: the same one-period delay as ``swarm sim``, deterministic.
+    Tick k runs when the agent holds its telemetry of tick k and every neighbour's state of
+    tick k - 1: the same one-period delay as ``swarm sim``, deterministic.
 ``wallclock``
     Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
     younger than ``network.age_limit`` (older data counts as a dropped link). Reports that arrive
@@ -40,9 +40,8 @@ from swarm.control.qp_filter import FilterStatus
 from swarm.runtime.session import config_from_args
 from swarm.scenario import Scenario, load_scenario
 from swarm.sim.timeseries import STATUS_CODES
-from swarm.wire import (CommandMsg, NearbyMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, command_key,
-                        decode_nearby, decode_state, decode_telemetry, encode_command, encode_state, encode_stats,
-                        nearby_key, state_key, stats_key, telemetry_key)
+from swarm.wire import (CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, command_key, decode_state,
+                        decode_telemetry, encode_command, encode_state, encode_stats, state_key, stats_key, telemetry_key)
 
 WAIT_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
@@ -84,7 +83,6 @@ class AgentNode:
         self.cond = threading.Condition()
         self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
         self.telemetry: dict[int, TelemetryMsg] = {}
-        self.nearby: dict[int, NearbyMsg] = {}
         self.latest_tick = -1
         self.received: Counter[str] = Counter()
         self.rejected: Counter[str] = Counter()
@@ -96,8 +94,6 @@ class AgentNode:
         self.handles: list[Any] = [session.declare_subscriber(state_key(swarm, j), self._guard(self._on_state, j))
                                    for j in self.neighbours]
         self.handles.append(session.declare_subscriber(telemetry_key(swarm, agent_id), self._guard(self._on_telemetry, agent_id)))
-        if self.sensing:
-            self.handles.append(session.declare_subscriber(nearby_key(swarm, agent_id), self._guard(self._on_nearby, agent_id)))
         self.handles.append(session.declare_queryable(state_key(swarm, agent_id), self._on_query))
         self.handles.append(session.liveliness().declare_token(alive_key(swarm, "agent", agent_id)))
 
@@ -136,21 +132,13 @@ class AgentNode:
             self.cond.notify_all()
 
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
-        msg = decode_telemetry(payload, sender, self.n)
+        msg = decode_telemetry(payload, sender, self.n, self.vehicles)
         with self.cond:
             if msg.k < max(self.telemetry, default=-1):
                 raise Rejected("stale")
             self.telemetry[msg.k] = msg
             self.latest_tick = max(self.latest_tick, msg.k)
             self.counts["telemetry"] += 1
-            self.cond.notify_all()
-
-    def _on_nearby(self, payload: bytes, sender: int) -> None:
-        msg = decode_nearby(payload, sender, self.n, self.vehicles)
-        with self.cond:
-            self._check_tick(msg.k, max(self.nearby, default=-1))
-            self.nearby[msg.k] = msg
-            self.counts["nearby"] += 1
             self.cond.notify_all()
 
     def _on_query(self, query: zenoh.Query) -> None:
@@ -166,10 +154,8 @@ class AgentNode:
                     self._guard(self._on_state, j)(reply.ok)
 
     # ---- stepping --------------------------------------------------------------------------
-    def _step(self, k: int, tel: TelemetryMsg, view: dict[int, NeighbourData], nearby: NearbyMsg | None) -> None:
-        sensed = None
-        if self.sensing:
-            sensed = {j: SensedAgent(x, v) for j, (x, v) in (nearby.others.items() if nearby else [])}
+    def _step(self, k: int, tel: TelemetryMsg, view: dict[int, NeighbourData]) -> None:
+        sensed = {j: SensedAgent(x, v) for j, (x, v) in tel.others.items()} if self.sensing else None
         theta = self.ctrl.theta.copy()
         out = self.ctrl.step(k * self.period, tel.x, view, sensed)
         status = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
@@ -185,9 +171,8 @@ class AgentNode:
             newest = max(known, default=-1)
             for old in [kk for kk in known if kk < k - 2 and kk != newest]:
                 del known[old]
-        for table in (self.telemetry, self.nearby):
-            for old in [kk for kk in table if kk < k - 2]:
-                del table[old]
+        for old in [kk for kk in self.telemetry if kk < k - 2]:
+            del self.telemetry[old]
 
     def _lockstep_view(self, k: int) -> dict[int, NeighbourData]:
         """Neighbour data for tick k: each neighbour's newest state of a tick before k, unless it is
@@ -212,19 +197,17 @@ class AgentNode:
                 awaited = [j for j in self.neighbours if k > 0 and not self.links.down(j, self.id, t_prev)]
 
                 def ready() -> bool:
-                    return (self.stop.is_set() or (k in self.telemetry and (not self.sensing or k in self.nearby)
-                            and all(k - 1 in self.states[j] for j in awaited)))
+                    return self.stop.is_set() or (k in self.telemetry and all(k - 1 in self.states[j] for j in awaited))
                 if not self.cond.wait_for(ready, STARTUP_TIMEOUT if k == 0 else WAIT_TIMEOUT):
                     missing = [f"agent {j}" for j in awaited if k - 1 not in self.states[j]]
                     missing += [] if k in self.telemetry else ["own telemetry"]
-                    raise TimeoutError(f"tick {k}: waited {WAIT_TIMEOUT:.0f} s for {', '.join(missing) or 'nearby'}")
+                    raise TimeoutError(f"tick {k}: waited {WAIT_TIMEOUT:.0f} s for {', '.join(missing)}")
                 if self.stop.is_set():
                     return
                 tel = self.telemetry[k]
                 view = self._lockstep_view(k)
-                nearby = self.nearby.get(k)
                 self._prune(k)
-            self._step(k, tel, view, nearby)
+            self._step(k, tel, view)
 
     def run_wallclock(self) -> None:
         """Step on each new telemetry report until the flight time is over (by the vehicle's clock,
@@ -257,11 +240,10 @@ class AgentNode:
                             view[j] = NeighbourData(msg.x, msg.z)
                         else:
                             self.counts["stale_links"] += 1
-                nearby = self.nearby[max(self.nearby)] if self.nearby else None
                 self._prune(k)
                 if end_at is None:
                     end_at = last_report + (self.ticks - k) * self.period + END_GRACE
-            self._step(k, tel, view, nearby)
+            self._step(k, tel, view)
             done = k
 
     def stats(self) -> dict[str, Any]:

@@ -129,7 +129,7 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
         if payload is None:
             continue
         try:
-            xs[i] = decode_telemetry(payload, i, scenario.n)
+            xs[i] = decode_telemetry(payload, i, scenario.n, set(asm.ids))
         except Rejected:
             continue
     if not xs:
