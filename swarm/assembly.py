@@ -124,6 +124,12 @@ class Assembly:
     targets: np.ndarray
     barriers: BarrierField
 
+    @property
+    def parameter_columns(self) -> int:
+        """q, the columns of theta = [theta_1 theta_2 theta_3 (theta_4)]: n + n + p (+ n)."""
+        s = self.scenario
+        return 2 * s.n + s.p + (s.n if s.controller.law == "default" else 0)
+
     def controller(self, agent_id: int) -> AgentController:
         """A fresh controller for one agent (z(0) = x(0), theta(0) from the estimates)."""
         s, design = self.scenario, self.design

@@ -230,7 +230,8 @@ class AgentController:
 
         h_z = s.barriers.value(z)
         drift0 = ref.drift_without_delta(z, x, r, coupling_z)
-        rows, classes = self._rows(t, x, z, r, coupling_z, drift0, h_z, u0, theta2, sensed)
+        z_free = ref.free_step(z, x, r, coupling_z)  # z_{k+1} = z_free - step_map Delta
+        rows, classes = self._rows(t, x, z, drift0, z_free, h_z, u0, theta2, sensed)
         status: FilterStatus | None = None
         delta = delta_star
         if rows is not None:
@@ -248,41 +249,44 @@ class AgentController:
         if s.adaptation:
             self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
             self.projections += projected
-        self.z = ref.step(z, x, r, coupling_z, delta)
+        self.z = z_free - ref.step_map @ delta
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status)
 
-    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, r: np.ndarray, coupling_z: np.ndarray, drift0: np.ndarray,
-              h_z: np.ndarray, u0: np.ndarray, theta2: np.ndarray, sensed: Mapping[int, SensedAgent] | None
+    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, drift0: np.ndarray, z_free: np.ndarray, h_z: np.ndarray,
+              u0: np.ndarray, theta2: np.ndarray, sensed: Mapping[int, SensedAgent] | None
               ) -> tuple[tuple[np.ndarray, np.ndarray] | None, np.ndarray | None]:
         """Every QP row of this step with its priority class, or (None, None) when there is none.
 
-        ``drift0`` is z' at Delta = 0, the motion of the continuous barrier condition.
+        ``drift0`` is z' at Delta = 0 (the motion of the continuous barrier condition) and ``z_free``
+        z_{k+1} at Delta = 0 (that of the sampled one).
         """
         s = self.settings
         ref = s.reference
         if s.constraint == "sampled":
-            free, motion_map, scale = ref.free_step(z, x, r, coupling_z) - z, ref.step_map, ref.period
+            free, motion_map, scale = z_free - z, ref.step_map, ref.period
         else:
             free, motion_map, scale = drift0, ref.b_theta, 1.0
         mats, vecs, classes = [], [], []
+
+        def add(rows: tuple[np.ndarray, np.ndarray] | None, priority: int) -> None:
+            if rows is not None:
+                mats.append(rows[0])
+                vecs.append(rows[1])
+                classes.append(np.full(len(rows[1]), priority))
+
         if s.filter_enabled and len(s.barriers):
-            inputs = BufferInputs(t, x, self._last_drift, self._last_regressor_norm)
-            upsilon = s.buffer(inputs, s.barriers, s.alpha0)
-            g_mat, g_vec = barrier_rows(h_z, s.barriers.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale)
-            mats.append(g_mat), vecs.append(g_vec), classes.append(np.full(len(g_vec), OBSTACLE))
+            upsilon = s.buffer(BufferInputs(t, x, self._last_drift, self._last_regressor_norm), s.barriers, s.alpha0)
+            add(barrier_rows(h_z, s.barriers.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale), OBSTACLE)
         if s.filter_enabled and s.pairs is not None and sensed:
-            pair_rows = self._pair_rows(z, sensed, free, motion_map, scale)
-            if pair_rows is not None:
-                mats.append(pair_rows[0]), vecs.append(pair_rows[1]), classes.append(np.full(len(pair_rows[1]), OTHER_AGENT))
+            add(self._pair_rows(z, sensed, free, motion_map, scale), OTHER_AGENT)
         b_theta2 = ref.b @ theta2
         b_u0 = ref.b @ u0
         directions, cscale = self._polytope
         if s.limits.speed is not None:
-            g_mat, g_vec = velocity_rows(directions, cscale, b_u0, b_theta2, self._zero, s.limits.speed)
-            mats.append(g_mat), vecs.append(g_vec), classes.append(np.full(len(g_vec), INPUT_LIMIT))
+            add(velocity_rows(directions, cscale, b_u0, b_theta2, self._zero, s.limits.speed), INPUT_LIMIT)
         if s.limits.accel is not None:
-            g_mat, g_vec = velocity_rows(directions, cscale, b_u0, b_theta2, self._last_command, s.limits.accel * ref.period)
-            mats.append(g_mat), vecs.append(g_vec), classes.append(np.full(len(g_vec), INPUT_LIMIT))
+            add(velocity_rows(directions, cscale, b_u0, b_theta2, self._last_command, s.limits.accel * ref.period),
+                INPUT_LIMIT)
         if not mats:
             return None, None
         if len(mats) == 1:

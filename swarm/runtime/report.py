@@ -33,7 +33,7 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     s = asm.scenario
     ids = asm.ids
     index = {i: a for a, i in enumerate(ids)}
-    q = asm.controller(ids[0]).theta.shape[1]
+    q = asm.parameter_columns
     states: dict[int, dict[int, Any]] = {i: {} for i in ids}
     stats: dict[int, dict[str, Any]] = {}
     expected_ticks = int(round(s.simulation.duration / s.control_period))

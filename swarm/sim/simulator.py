@@ -74,7 +74,7 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     controllers = {i: asm.controller(i) for i in ids}
     network = asm.network()
     sensing = s.interagent is not None and s.interagent.enabled
-    q = controllers[ids[0]].theta.shape[1]
+    q = asm.parameter_columns
     series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
     monitor = SafetyMonitor(asm.barriers, len(ids))
     plant = asm.plant
