@@ -27,7 +27,7 @@ import zenoh
 
 from swarm.assembly import agents_in_order
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, MavlinkUdp, heartbeat_message, three, wait_readable
-from swarm.runtime.session import config_from_args
+from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import load_scenario
 from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_command, encode_telemetry, telemetry_key
 
@@ -63,7 +63,11 @@ class Gateway:
         self.rejected: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()
         self.stop = threading.Event()
-        self.subscribers = [session.declare_subscriber(command_key(swarm, i), self._on_command(i)) for i in self.ids]
+        self.command_ids = {command_key(swarm, i): i for i in self.ids}
+        # one subscriber for every vehicle's commands, run on Zenoh's own thread (no Python thread
+        # to wake per command): it only decodes and sends a datagram
+        self.subscribers = [session.declare_subscriber(command_key(swarm, "*"),
+                                                       zenoh.handlers.Callback(self._on_command, indirect=False))]
         self.token = session.liveliness().declare_token(alive_key(swarm, "gateway", 0))
 
     def _send(self, vid: int, msg_factory) -> None:
@@ -76,28 +80,34 @@ class Gateway:
         self._send(vid, lambda link: link.mav.set_position_target_local_ned_encode(
             stamp_ms, vid, 1, 1, VELOCITY_ONLY_MASK, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, 0.0, 0.0))
 
-    def _on_command(self, vid: int):
-        def handle(sample: zenoh.Sample) -> None:
-            try:
-                cmd = decode_command(bytes(sample.payload), vid, self.m)
-            except Rejected as err:
-                self.rejected[err.reason] += 1
-                return
-            self.last_command[vid] = time.monotonic()
-            self.zeroed[vid] = False
+    def _on_command(self, sample: zenoh.Sample) -> None:
+        vid = self.command_ids.get(str(sample.key_expr))
+        try:
+            if vid is None:
+                raise Rejected("unknown_vehicle")
+            cmd = decode_command(bytes(sample.payload), vid, self.m)
+        except Rejected as err:
+            self.rejected[err.reason] += 1
+            return
+        self.last_command[vid] = time.monotonic()
+        self.zeroed[vid] = False
+        try:
             self._setpoint(vid, cmd.k * self.period_ms, cmd.u)
-            self.counts["commands"] += 1
-        return handle
+        except OSError:  # a full or closed socket must not raise into Zenoh's thread
+            self.counts["setpoint_send_failed"] += 1
+            return
+        self.counts["commands"] += 1
 
     def _publish(self, tel: TelemetryMsg, positions: np.ndarray | None = None, velocities: np.ndarray | None = None) -> None:
         """Publish ``tel`` with the vehicles within reach (positions/velocities (N, n) in id order, NaN if
         unknown; None when the swarm does not sense)."""
         if positions is not None and velocities is not None and self.reach is not None:
             a = self.index[tel.id]
+            gap = positions - positions[a]
             with np.errstate(invalid="ignore"):
-                near = np.linalg.norm(positions - positions[a], axis=1) <= self.reach
+                near = np.einsum("ij,ij->i", gap, gap) <= self.reach**2
             near[a] = False
-            tel.others = {self.ids[j]: (positions[j], velocities[j]) for j in np.flatnonzero(near)}
+            tel.others = {self.ids[j]: (positions[j], velocities[j]) for j in np.flatnonzero(near).tolist()}
         self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
         self.counts["telemetry"] += 1
 
@@ -176,6 +186,7 @@ class Gateway:
 
 def main(args: argparse.Namespace) -> int:
     ports = [int(p) for p in args.ports.split(",")]
+    use_compact_runtime()
     with zenoh.open(config_from_args(args)) as session:
         gw = Gateway(session, args.swarm, args.scenario, args.overrides, ports, args.clock, args.command_age_limit)
         signal.signal(signal.SIGTERM, lambda *_: gw.stop.set())

@@ -82,7 +82,7 @@ class VehicleServer:
     def _report(self) -> None:
         reported, velocity = measure(self.x, self.x_prev, self.period)
         stamp = self.k * self.period_ms
-        self._sent_at.setdefault(stamp, time.monotonic())
+        self._sent_at.setdefault(stamp, time.time())
         for old in [s for s in self._sent_at if s < stamp - 50 * self.period_ms]:
             del self._sent_at[old]
         for a, i in enumerate(self.ids):
@@ -95,12 +95,12 @@ class VehicleServer:
         m = self.asm.scenario.m
         for ep in wait_readable(list(self.endpoints.values()), timeout):
             vid = next(i for i, e in self.endpoints.items() if e is ep)
-            for msg in ep.receive():
+            for arrival, msg in ep.receive_stamped():
                 if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
                     stamp = int(msg.time_boot_ms)
                     got[vid] = (stamp, np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
-                    if stamp in self._sent_at:  # telemetry out -> this vehicle's command back
-                        self.chain_latency_s.append(time.monotonic() - self._sent_at[stamp])
+                    if stamp in self._sent_at:  # telemetry out -> this vehicle's command in (kernel arrival time)
+                        self.chain_latency_s.append(arrival - self._sent_at[stamp])
         return got
 
     def _integrate_period(self) -> None:
@@ -150,19 +150,23 @@ class VehicleServer:
         self._report()
 
     def run_wallclock(self) -> None:
-        """Integrate in real time with the latest setpoints held, reporting every period."""
+        """Integrate in real time, reporting every period.
+
+        Each period is integrated at its end with the setpoints that arrived during it (the last of
+        each vehicle, held from the period's start - the zero-order hold of ``swarm sim``), so the
+        plant sleeps until then and reads every socket once per period.
+        """
         self.wait_for_controllers()
         index = {i: a for a, i in enumerate(self.ids)}
         start = time.monotonic()
         self._report()
         while self.k < self.ticks and not self.stop.is_set():
             self._heartbeats()
-            wait = start + (self.k + 1) * self.period - time.monotonic()
-            for vid, (_, u) in self._setpoints(max(0.0, min(wait, 0.005))).items():
+            time.sleep(max(0.0, start + (self.k + 1) * self.period - time.monotonic()))
+            for vid, (_, u) in self._setpoints(0.0).items():
                 self.u[index[vid]] = u
-            if time.monotonic() >= start + (self.k + 1) * self.period:
-                self._integrate_period()
-                self._report()
+            self._integrate_period()
+            self._report()
 
     def truth(self) -> dict:
         """plant.json content."""

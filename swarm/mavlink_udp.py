@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import select
 import socket
+import struct
+import time
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 VELOCITY_ONLY_MASK = 3527
 MAX_DATAGRAM = 4096
+SO_TIMESTAMPNS = 35  # Linux (asm-generic/socket.h); Python's socket module does not name it
+TIMESPEC = struct.Struct("qq")
 
 
 class MavlinkUdp:
@@ -34,6 +38,7 @@ class MavlinkUdp:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind or ("127.0.0.1", 0))
         self.sock.setblocking(False)
+        self.sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
         self.peer = peer
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.parser = mavlink.MAVLink(None)
@@ -53,12 +58,20 @@ class MavlinkUdp:
 
     def receive(self) -> list[Any]:
         """Every complete, valid message waiting on the socket (never raises on bad bytes)."""
-        out: list[Any] = []
+        return [msg for _, msg in self.receive_stamped()]
+
+    def receive_stamped(self) -> list[tuple[float, Any]]:
+        """Like :meth:`receive`, each message with the kernel's arrival time of its datagram
+        (s, the clock of ``time.time()``): exact however late the socket is read."""
+        out: list[tuple[float, Any]] = []
         while True:
             try:
-                data, addr = self.sock.recvfrom(MAX_DATAGRAM)
+                data, ancillary, _, addr = self.sock.recvmsg(MAX_DATAGRAM, socket.CMSG_SPACE(TIMESPEC.size))
             except BlockingIOError:
                 return out
+            arrival = next((sec + nsec * 1e-9 for level, kind, raw in ancillary
+                            if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(raw) == TIMESPEC.size
+                            for sec, nsec in [TIMESPEC.unpack(raw)]), time.time())
             if self.peer is None:
                 self.peer = addr
             try:
@@ -70,7 +83,7 @@ class MavlinkUdp:
                 if msg.get_type() == "BAD_DATA":
                     self.bad_datagrams += 1
                 else:
-                    out.append(msg)
+                    out.append((arrival, msg))
 
     def close(self) -> None:
         self.sock.close()

@@ -14,7 +14,10 @@ key                                    publisher    payload
 
 Every payload is a msgpack map with ``"v"`` (schema version), ``"kind"``, ``"id"`` (sender id,
 checked against the key), ``"k"`` (tick index), ``"t"`` (time, s) and its fields; vectors are
-msgpack ``bin`` of little-endian float64 values (exact, and cheap to encode and check). Decoding
+msgpack ``bin`` of little-endian float64 values (exact, and cheap to encode and check). The
+vehicles in reach of a telemetry message are ``"others": {"ids": [j, ...], "x": bin, "vel": bin}``,
+their positions and velocities as row-major (K, n) matrices (schema 2; schema 1 had one entry
+per vehicle, which cost the gateway and every agent a few vectors per vehicle and tick). Decoding
 checks the version, every type, length and finite value and the sender id, and raises
 :class:`Rejected` with a short reason that the receiver counts; nothing malformed reaches the
 controller.
@@ -29,7 +32,7 @@ from typing import Any
 import msgpack
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 MAX_PAYLOAD = 65536
 MAX_OTHERS = 256
 
@@ -127,8 +130,10 @@ def encode_command(m: CommandMsg) -> bytes:
 
 
 def encode_telemetry(m: TelemetryMsg) -> bytes:
-    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v),
-                               "others": [[j, _floats(x), _floats(v)] for j, (x, v) in sorted(m.others.items())]})
+    ids = sorted(m.others)
+    others = {"ids": ids, "x": b"".join(_floats(m.others[j][0]) for j in ids),
+              "vel": b"".join(_floats(m.others[j][1]) for j in ids)}
+    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v), "others": others})
 
 
 def encode_stats(m: StatsMsg) -> bytes:
@@ -170,14 +175,23 @@ def _time(doc: dict[str, Any]) -> float:
     return float(val)
 
 
-def _vector(doc: dict[str, Any] | list[Any], key: str | int, size: int) -> np.ndarray:
-    val = doc[key] if isinstance(doc, list) else doc.get(key)
-    if not isinstance(val, bytes) or len(val) != 8 * size:
-        raise Rejected(f"bad_{key}" if isinstance(key, str) else "bad_others")
-    arr = np.frombuffer(val, dtype="<f8").astype(float)
-    if not np.isfinite(arr).all():
+def _floats_of(fields: list[tuple[Any, str, int]]) -> list[np.ndarray]:
+    """Decode several float64 vectors at once: ``fields`` lists (raw value, reject reason, size).
+
+    Each raw value must be ``bytes`` of exactly 8 * size; all are joined and checked for finite
+    values in one pass (one array, then views into it: decoding is per message, not per vector).
+    """
+    for raw, reason, size in fields:
+        if not isinstance(raw, bytes) or len(raw) != 8 * size:
+            raise Rejected(reason)
+    flat = np.frombuffer(b"".join(raw for raw, _, _ in fields), dtype="<f8").astype(float)
+    if not np.isfinite(flat).all():
         raise Rejected("not_finite")
-    return arr
+    out, start = [], 0
+    for _, _, size in fields:
+        out.append(flat[start:start + size])
+        start += size
+    return out
 
 
 def decode_state(payload: bytes, sender: int, n: int, m: int, q: int) -> StateMsg:
@@ -186,29 +200,37 @@ def decode_state(payload: bytes, sender: int, n: int, m: int, q: int) -> StateMs
     status = doc.get("status")
     if not isinstance(status, int) or isinstance(status, bool) or not -1 <= status <= 2:
         raise Rejected("bad_status")
-    return StateMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "x", n), _vector(doc, "z", n),
-                    _vector(doc, "delta", n), _vector(doc, "u", m), _vector(doc, "theta", m * q), status)
+    k, t = _int(doc, "k"), _time(doc)
+    x, z, delta, u, theta = _floats_of([(doc.get("x"), "bad_x", n), (doc.get("z"), "bad_z", n),
+                                        (doc.get("delta"), "bad_delta", n), (doc.get("u"), "bad_u", m),
+                                        (doc.get("theta"), "bad_theta", m * q)])
+    return StateMsg(doc["id"], k, t, x, z, delta, u, theta, status)
 
 
 def decode_command(payload: bytes, sender: int, m: int) -> CommandMsg:
     """Validate a command from agent ``sender``."""
     doc = _load(payload, "cmd", sender)
-    return CommandMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "u", m))
+    k, t = _int(doc, "k"), _time(doc)
+    (u,) = _floats_of([(doc.get("u"), "bad_u", m)])
+    return CommandMsg(doc["id"], k, t, u)
 
 
 def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> TelemetryMsg:
-    """Validate telemetry of vehicle ``sender``; every vehicle in ``others`` must be a known one."""
+    """Validate telemetry of vehicle ``sender``; every vehicle in ``others`` must be a known one, once."""
     doc = _load(payload, "telemetry", sender)
     raw = doc.get("others")
-    if not isinstance(raw, list) or len(raw) > MAX_OTHERS:
+    if not isinstance(raw, dict):
         raise Rejected("bad_others")
-    others: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for entry in raw:
-        if (not isinstance(entry, list) or len(entry) != 3 or not isinstance(entry[0], int)
-                or entry[0] not in known or entry[0] == sender):
-            raise Rejected("bad_others")
-        others[entry[0]] = (_vector(entry, 1, n), _vector(entry, 2, n))
-    return TelemetryMsg(doc["id"], _int(doc, "k"), _time(doc), _vector(doc, "x", n), _vector(doc, "vel", n), others)
+    ids = raw.get("ids")
+    if (not isinstance(ids, list) or len(ids) > MAX_OTHERS
+            or not all(isinstance(j, int) and not isinstance(j, bool) and j in known and j != sender for j in ids)
+            or len(set(ids)) != len(ids)):
+        raise Rejected("bad_others")
+    k, t = _int(doc, "k"), _time(doc)
+    x, v, pos, vel = _floats_of([(doc.get("x"), "bad_x", n), (doc.get("vel"), "bad_vel", n),
+                                 (raw.get("x"), "bad_others", n * len(ids)), (raw.get("vel"), "bad_others", n * len(ids))])
+    pos, vel = pos.reshape(len(ids), n), vel.reshape(len(ids), n)
+    return TelemetryMsg(doc["id"], k, t, x, v, {j: (pos[a], vel[a]) for a, j in enumerate(ids)})
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:

@@ -16,7 +16,7 @@ import pytest
 import zenoh
 
 from swarm.runtime.session import session_config
-from swarm.wire import command_key, state_key, telemetry_key
+from swarm.wire import SCHEMA_VERSION, command_key, state_key, telemetry_key
 
 from conftest import SCENARIOS, run_metrics
 
@@ -148,7 +148,7 @@ def vec(*values: float) -> bytes:
 
 
 def hostile_states(sender: int) -> list[bytes]:
-    base = {"v": 1, "kind": "state", "id": sender, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "z": vec(0.0, 0.0),
+    base = {"v": SCHEMA_VERSION, "kind": "state", "id": sender, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "z": vec(0.0, 0.0),
             "delta": vec(0.0, 0.0), "u": vec(0.0, 0.0), "theta": vec(*[0.0] * 16), "status": 0}
     variants = [dict(base, x="a"), dict(base, z=vec(float("nan"), 0.0)), dict(base, x=vec(*[0.0] * 30000)),
                 dict(base, x=[0.0, 0.0]), dict(base, id=sender + 1), dict(base, k=0), dict(base, k=10**9)]
@@ -156,15 +156,18 @@ def hostile_states(sender: int) -> list[bytes]:
 
 
 def hostile_telemetry(vid: int) -> list[bytes]:
-    base = {"v": 1, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "vel": vec(0.0, 0.0), "others": []}
+    none = {"ids": [], "x": b"", "vel": b""}
+    base = {"v": SCHEMA_VERSION, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "vel": vec(0.0, 0.0),
+            "others": none}
     other = vid % 4 + 1
-    variants = [dict(base, x=vec(1e308 * 10, 0.0)), dict(base, id=vid + 1), dict(base, others=[[99, vec(0.0, 0.0), vec(0.0, 0.0)]]),
-                dict(base, others=[[other, vec(float("nan"), 0.0), vec(0.0, 0.0)]]), dict(base, others="many")]
+    variants = [dict(base, x=vec(1e308 * 10, 0.0)), dict(base, id=vid + 1), dict(base, others=dict(none, ids=[99])),
+                dict(base, others={"ids": [other], "x": vec(float("nan"), 0.0), "vel": vec(0.0, 0.0)}),
+                dict(base, others="many")]
     return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
 
 
 def hostile_commands(vid: int) -> list[bytes]:
-    base = {"v": 1, "kind": "cmd", "id": vid, "k": 0, "t": 0.0}
+    base = {"v": SCHEMA_VERSION, "kind": "cmd", "id": vid, "k": 0, "t": 0.0}
     return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, u=vec(1e9, float("inf"))),
                                                                dict(base, id=vid + 1, u=vec(5.0, 5.0)))]
 

@@ -30,6 +30,9 @@ def test_round_trips():
     near = decode_telemetry(encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), {2: (np.ones(2), np.zeros(2))})),
                             1, 2, {1, 2, 3})
     assert set(near.others) == {2} and np.array_equal(near.others[2][0], [1.0, 1.0])
+    three = {2: (np.array([1.0, 2.0]), np.array([3.0, 4.0])), 5: (np.array([-1.0, 0.5]), np.array([0.0, -2.0]))}
+    both = decode_telemetry(encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), three)), 1, 2, {1, 2, 5})
+    assert all(np.array_equal(both.others[j][a], three[j][a]) for j in three for a in (0, 1))
 
 
 @pytest.mark.parametrize("payload, reason", [
@@ -66,9 +69,13 @@ def test_telemetry_rejects_unknown_vehicles_itself_and_bad_entries():
         with pytest.raises(Rejected, match="bad_others"):
             decode_telemetry(payload, 1, 2, {1, 2})
     doc = msgpack.unpackb(tel({2: (np.ones(2), np.zeros(2))}))
-    doc["others"] = [[2, vec(1.0), vec(0.0, 0.0)]]
-    with pytest.raises(Rejected, match="bad_others"):
-        decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})
-    doc["others"] = "many"
-    with pytest.raises(Rejected, match="bad_others"):
+    for others in ({"ids": [2], "x": vec(1.0), "vel": vec(0.0, 0.0)},  # a short matrix
+                   {"ids": [2, 2], "x": vec(1.0, 1.0, 1.0, 1.0), "vel": vec(0.0, 0.0, 0.0, 0.0)},  # twice the same
+                   {"ids": [True], "x": vec(1.0, 1.0), "vel": vec(0.0, 0.0)},
+                   {"ids": [2]}, [[2, vec(1.0, 1.0), vec(0.0, 0.0)]], "many"):
+        doc["others"] = others
+        with pytest.raises(Rejected, match="bad_others"):
+            decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})
+    doc["others"] = {"ids": [2], "x": vec(float("nan"), 1.0), "vel": vec(0.0, 0.0)}
+    with pytest.raises(Rejected, match="not_finite"):
         decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})

@@ -301,16 +301,16 @@ class AgentController:
         others = [a for j, a in sensed.items() if j != self.settings.agent_id]
         if not others:
             return None
-        pos = np.array([a.x for a in others])
-        near = np.linalg.norm(pos - z, axis=1) <= pairs.sensing_radius
+        diff = z - np.array([a.x for a in others])
+        squared = np.einsum("ki,ki->k", diff, diff)
+        near = squared <= pairs.sensing_radius**2
         if not near.any():
             return None
-        pos = pos[near]
-        vel = np.array([a.v for a in others])[near]
-        diff = z - pos
-        h = np.einsum("ki,ki->k", diff, diff) - pairs.distance**2
-        grad = 2.0 * diff
-        carried = np.einsum("ki,ki->k", grad, vel) * scale if pairs.use_velocity else 0.0
+        h = squared[near] - pairs.distance**2
+        grad = 2.0 * diff[near]
+        carried = 0.0
+        if pairs.use_velocity:
+            carried = np.einsum("ki,ki->k", grad, np.array([a.v for a in others])[near]) * scale
         return barrier_rows(h, grad, free, motion_map, pairs.responsibility * pairs.alpha * scale, carried)
 
     def _backstop(self, u: np.ndarray, b_mat: np.ndarray) -> np.ndarray:
@@ -318,7 +318,8 @@ class AgentController:
         limit = self.settings.limits.speed
         if limit is None:
             return u
-        speed = float(np.linalg.norm(b_mat @ u))
+        motion = b_mat @ u
+        speed = math.sqrt(float(motion @ motion))
         if speed <= limit * (1.0 + 1e-9):
             return u
         self.clipped_commands += 1

@@ -13,8 +13,9 @@ Clocks:
     tick k - 1: the same one-period delay as ``swarm sim``, deterministic.
 ``wallclock``
     Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
-    younger than ``network.age_limit`` (older data counts as a dropped link). Reports that arrive
-    while a step is still running are skipped and counted as missed ticks.
+    younger than ``network.age_limit`` (older data counts as a dropped link; the age runs from the
+    tick at which the agent took the message in, at most one period after it arrived). Reports
+    that arrive while a step is still running are skipped and counted as missed ticks.
 
 Fault injection: the scenario's scheduled link drops (``[[faults]] kind = "link_drop"``) are applied
 by the receiving agent - a neighbour's state produced while the link is down is discarded (counted
@@ -25,11 +26,10 @@ reproduces the simulator. Random loss and extra delay (``[network]``) are the si
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
-import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import zenoh
@@ -37,7 +37,8 @@ import zenoh
 from swarm.assembly import assemble
 from swarm.control.agent_controller import AgentController, NeighbourData, SensedAgent
 from swarm.control.qp_filter import FilterStatus
-from swarm.runtime.session import config_from_args
+from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
+from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import Scenario, load_scenario
 from swarm.sim.timeseries import STATUS_CODES
 from swarm.wire import (CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, command_key, decode_state,
@@ -47,6 +48,7 @@ WAIT_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 END_GRACE = 1.0
 FUTURE_TICKS = 2
+CHANNEL_CAPACITY = 256
 
 
 def lockstep_problems(s: Scenario) -> list[str]:
@@ -62,7 +64,13 @@ def lockstep_problems(s: Scenario) -> list[str]:
 
 
 class AgentNode:
-    """The agent's Zenoh I/O around its :class:`AgentController`."""
+    """The agent's Zenoh I/O around its :class:`AgentController`.
+
+    Neighbour states and the vehicle's telemetry arrive in ring channels (``CHANNEL_CAPACITY``
+    samples each, oldest dropped first) that the main thread drains itself: it blocks in the
+    telemetry channel's ``recv`` (one thread wake per tick, no Python callback thread per key) and
+    takes whatever the neighbours sent meanwhile without blocking.
+    """
 
     def __init__(self, session: zenoh.Session, swarm: str, scenario: Scenario, agent_id: int, clock: str):
         asm = assemble(scenario)
@@ -80,7 +88,6 @@ class AgentNode:
         self.sensing = scenario.interagent is not None and scenario.interagent.enabled
         self.age_limit = scenario.network.age_limit
         self.links = asm.link_schedule()
-        self.cond = threading.Condition()
         self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
         self.telemetry: dict[int, TelemetryMsg] = {}
         self.latest_tick = -1
@@ -88,26 +95,50 @@ class AgentNode:
         self.rejected: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()
         self.last_state_payload: bytes | None = None
-        self.stop = threading.Event()
         self.state_pub = session.declare_publisher(state_key(swarm, agent_id))
         self.cmd_pub = session.declare_publisher(command_key(swarm, agent_id))
-        self.handles: list[Any] = [session.declare_subscriber(state_key(swarm, j), self._guard(self._on_state, j))
-                                   for j in self.neighbours]
-        self.handles.append(session.declare_subscriber(telemetry_key(swarm, agent_id), self._guard(self._on_telemetry, agent_id)))
-        self.handles.append(session.declare_queryable(state_key(swarm, agent_id), self._on_query))
-        self.handles.append(session.liveliness().declare_token(alive_key(swarm, "agent", agent_id)))
+        self.state_subs = {j: session.declare_subscriber(state_key(swarm, j), zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
+                           for j in self.neighbours}
+        self.telemetry_sub = session.declare_subscriber(telemetry_key(swarm, agent_id),
+                                                        zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
+        self.handles: list[Any] = [*self.state_subs.values(), self.telemetry_sub,
+                                   session.declare_queryable(state_key(swarm, agent_id), self._on_query),
+                                   session.liveliness().declare_token(alive_key(swarm, "agent", agent_id))]
 
     # ---- receiving -------------------------------------------------------------------------
-    def _guard(self, handler, sender: int):
-        """Wrap a handler: any rejected or broken message is counted, never raised."""
-        def callback(sample: zenoh.Sample) -> None:
-            try:
-                handler(bytes(sample.payload), sender)
-            except Rejected as err:
-                self.rejected[err.reason] += 1
-            except Exception:  # a handler bug must not kill the subscriber thread
-                self.rejected["handler_error"] += 1
-        return callback
+    def _accept(self, handler: Callable[[bytes, int], None], payload: bytes, sender: int) -> None:
+        """Run ``handler``; a rejected or broken message is counted, never raised."""
+        try:
+            handler(payload, sender)
+        except Rejected as err:
+            self.rejected[err.reason] += 1
+        except Exception:  # a handler bug must not stop the agent
+            self.rejected["handler_error"] += 1
+
+    def _take_telemetry(self, block: bool) -> bool:
+        """One telemetry sample (waiting for it if ``block``); False when none was waiting."""
+        sample = self.telemetry_sub.handler.recv() if block else self.telemetry_sub.handler.try_recv()
+        if sample is None:
+            return False
+        self._accept(self._on_telemetry, bytes(sample.payload), self.id)
+        return True
+
+    def _take_state(self, j: int, block: bool) -> bool:
+        """One state sample of neighbour ``j`` (waiting for it if ``block``); False when none was waiting."""
+        handler = self.state_subs[j].handler
+        sample = handler.recv() if block else handler.try_recv()
+        if sample is None:
+            return False
+        self._accept(self._on_state, bytes(sample.payload), j)
+        return True
+
+    def _drain(self) -> None:
+        """Everything that arrived since the last tick, without waiting."""
+        while self._take_telemetry(block=False):
+            pass
+        for j in self.neighbours:
+            while self._take_state(j, block=False):
+                pass
 
     def _check_tick(self, k: int, newest: int) -> None:
         """Reject ticks older than the newest accepted one from the same source, or too far ahead
@@ -122,24 +153,20 @@ class AgentNode:
         if self.links.down(sender, self.id, msg.t):
             self.counts["fault_dropped"] += 1
             return
-        with self.cond:
-            known = self.states[sender]
-            self._check_tick(msg.k, max(known, default=-1))
-            if msg.k in known:
-                raise Rejected("duplicate")
-            known[msg.k] = (time.monotonic(), msg)
-            self.received[str(sender)] += 1
-            self.cond.notify_all()
+        known = self.states[sender]
+        self._check_tick(msg.k, max(known, default=-1))
+        if msg.k in known:
+            raise Rejected("duplicate")
+        known[msg.k] = (time.monotonic(), msg)
+        self.received[str(sender)] += 1
 
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
         msg = decode_telemetry(payload, sender, self.n, self.vehicles)
-        with self.cond:
-            if msg.k < max(self.telemetry, default=-1):
-                raise Rejected("stale")
-            self.telemetry[msg.k] = msg
-            self.latest_tick = max(self.latest_tick, msg.k)
-            self.counts["telemetry"] += 1
-            self.cond.notify_all()
+        if msg.k < max(self.telemetry, default=-1):
+            raise Rejected("stale")
+        self.telemetry[msg.k] = msg
+        self.latest_tick = max(self.latest_tick, msg.k)
+        self.counts["telemetry"] += 1
 
     def _on_query(self, query: zenoh.Query) -> None:
         payload = self.last_state_payload
@@ -151,7 +178,7 @@ class AgentNode:
         for j in self.neighbours:
             for reply in self.session.get(state_key(self.swarm, j), timeout=1.0):
                 if reply.ok is not None:
-                    self._guard(self._on_state, j)(reply.ok)
+                    self._accept(self._on_state, bytes(reply.ok.payload), j)
 
     # ---- stepping --------------------------------------------------------------------------
     def _step(self, k: int, tel: TelemetryMsg, view: dict[int, NeighbourData]) -> None:
@@ -190,59 +217,68 @@ class AgentNode:
             view[j] = NeighbourData(msg.x, msg.z)
         return view
 
+    def _await_tick(self, k: int) -> None:
+        """Block until the telemetry of tick k and the awaited neighbours' states of tick k - 1 are in."""
+        t_prev = (k - 1) * self.period
+        awaited = [j for j in self.neighbours if k > 0 and not self.links.down(j, self.id, t_prev)]
+        limit = STARTUP_TIMEOUT if k == 0 else WAIT_TIMEOUT
+        try:
+            with deadline(limit):
+                while k not in self.telemetry:
+                    self._take_telemetry(block=True)
+                for j in awaited:
+                    while k - 1 not in self.states[j]:
+                        self._take_state(j, block=True)
+        except WaitTimeout:
+            missing = [f"agent {j}" for j in awaited if k - 1 not in self.states[j]]
+            missing += [] if k in self.telemetry else ["own telemetry"]
+            raise TimeoutError(f"tick {k}: waited {limit:.0f} s for {', '.join(missing)}") from None
+
     def run_lockstep(self) -> None:
         for k in range(self.ticks):
-            with self.cond:
-                t_prev = (k - 1) * self.period
-                awaited = [j for j in self.neighbours if k > 0 and not self.links.down(j, self.id, t_prev)]
-
-                def ready() -> bool:
-                    return self.stop.is_set() or (k in self.telemetry and all(k - 1 in self.states[j] for j in awaited))
-                if not self.cond.wait_for(ready, STARTUP_TIMEOUT if k == 0 else WAIT_TIMEOUT):
-                    missing = [f"agent {j}" for j in awaited if k - 1 not in self.states[j]]
-                    missing += [] if k in self.telemetry else ["own telemetry"]
-                    raise TimeoutError(f"tick {k}: waited {WAIT_TIMEOUT:.0f} s for {', '.join(missing)}")
-                if self.stop.is_set():
-                    return
-                tel = self.telemetry[k]
-                view = self._lockstep_view(k)
-                self._prune(k)
+            self._await_tick(k)
+            self._drain()
+            tel = self.telemetry[k]
+            view = self._lockstep_view(k)
+            self._prune(k)
             self._step(k, tel, view)
+
+    def _wallclock_view(self) -> dict[int, NeighbourData]:
+        """Each neighbour's newest state, unless it was taken in longer than the age limit ago."""
+        now, view = time.monotonic(), {}
+        for j in self.neighbours:
+            if self.states[j]:
+                taken, msg = self.states[j][max(self.states[j])]
+                if self.age_limit is None or now - taken <= self.age_limit:
+                    view[j] = NeighbourData(msg.x, msg.z)
+                else:
+                    self.counts["stale_links"] += 1
+        return view
 
     def run_wallclock(self) -> None:
         """Step on each new telemetry report until the flight time is over (by the vehicle's clock,
         or by the wall clock when the last reports do not come)."""
         done = -1
         end_at = None  # monotonic time by which the flight is over
-        last_report = time.monotonic()
-        while not self.stop.is_set() and done < self.ticks - 1:
-            with self.cond:
-                if not self.cond.wait_for(lambda: self.stop.is_set() or self.latest_tick > done, 0.25):
-                    now = time.monotonic()
-                    if end_at is not None and now > end_at:
-                        return
-                    limit = STARTUP_TIMEOUT if done < 0 else WAIT_TIMEOUT
-                    if now - last_report > limit:
-                        raise TimeoutError(f"no telemetry for {limit:.0f} s")
-                    continue
-                if self.stop.is_set():
+        while done < self.ticks - 1:
+            limit = STARTUP_TIMEOUT if done < 0 else WAIT_TIMEOUT
+            wait = limit if end_at is None else min(limit, end_at - time.monotonic())
+            try:
+                with deadline(wait):
+                    while self.latest_tick <= done:
+                        self._take_telemetry(block=True)
+            except WaitTimeout:
+                if end_at is not None and time.monotonic() >= end_at:
                     return
-                last_report = time.monotonic()
-                k = self.latest_tick
-                self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
-                tel = self.telemetry[k]
-                now = time.monotonic()
-                view = {}
-                for j in self.neighbours:
-                    if self.states[j]:
-                        recv, msg = self.states[j][max(self.states[j])]
-                        if self.age_limit is None or now - recv <= self.age_limit:
-                            view[j] = NeighbourData(msg.x, msg.z)
-                        else:
-                            self.counts["stale_links"] += 1
-                self._prune(k)
-                if end_at is None:
-                    end_at = last_report + (self.ticks - k) * self.period + END_GRACE
+                raise TimeoutError(f"no telemetry for {limit:.0f} s") from None
+            self._drain()
+            k = self.latest_tick
+            self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
+            if end_at is None:
+                end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
+            tel = self.telemetry[k]
+            view = self._wallclock_view()
+            self._prune(k)
             self._step(k, tel, view)
             done = k
 
@@ -262,21 +298,23 @@ class AgentNode:
 
 
 def main(args: argparse.Namespace) -> int:
-    sys.setswitchinterval(0.0005)
     scenario = load_scenario(args.scenario, args.overrides)
+    use_compact_runtime()
     with zenoh.open(config_from_args(args)) as session:
         node = AgentNode(session, args.swarm, scenario, args.id, args.clock)
-        signal.signal(signal.SIGTERM, lambda *_: node.stop.set())
-        signal.signal(signal.SIGINT, lambda *_: node.stop.set())
         code = 0
         try:
+            raise_on_stop_signals()
             if args.clock == "wallclock":
                 node.query_neighbours()
             (node.run_lockstep if args.clock == "lockstep" else node.run_wallclock)()
+        except Interrupted:
+            pass
         except TimeoutError as err:
             print(f"swarm agent {args.id}: {err}", file=sys.stderr, flush=True)
             code = 1
         finally:
+            ignore_stop_signals()
             node.close()
             time.sleep(0.05)
     return code

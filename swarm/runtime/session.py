@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from pathlib import Path
 
 import zenoh
@@ -17,6 +18,18 @@ import zenoh
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 LEASE_MS = 3000
 RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
+COMPACT_RUNTIME = "(app: (worker_threads: 1), acc: (handover: app), net: (handover: app), rx: (handover: app), tx: (handover: app))"
+
+
+def use_compact_runtime() -> None:
+    """Run this process's Zenoh I/O on one thread, unless ``ZENOH_RUNTIME`` says otherwise.
+
+    Zenoh's default spreads each session over several runtimes (app, acc, net, rx, tx), so a
+    message crosses threads - one wake-up each - between socket and handler. A swarm node has a
+    handful of links and a few hundred messages a second: one thread does the work with fewer
+    wake-ups (less CPU per message). Call it before the first session opens.
+    """
+    os.environ.setdefault("ZENOH_RUNTIME", COMPACT_RUNTIME)
 
 
 def add_session_args(parser: argparse.ArgumentParser) -> None:
