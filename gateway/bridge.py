@@ -26,7 +26,8 @@ import numpy as np
 import zenoh
 
 from swarm.assembly import agents_in_order
-from swarm.mavlink_udp import VELOCITY_ONLY_MASK, MavlinkUdp, heartbeat_message, three, wait_readable
+from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
+from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import load_scenario
 from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_command, encode_telemetry, telemetry_key
@@ -161,20 +162,22 @@ class Gateway:
 
     def run(self) -> None:
         last_hb = -HEARTBEAT_PERIOD
-        endpoints = list(self.links.values())
-        while not self.stop.is_set():
-            now = time.monotonic()
-            if now - last_hb >= HEARTBEAT_PERIOD:
-                last_hb = now
-                for vid in self.ids:
-                    self._send(vid, lambda link: heartbeat_message(link.mav, vehicle=False))
-            for link in wait_readable(endpoints, 0.01):
-                vid = next(i for i, e in self.links.items() if e is link)
-                for msg in link.receive():
-                    if msg.get_type() == "LOCAL_POSITION_NED":
-                        self._on_telemetry(vid, msg)
-            if self.clock == "wallclock":
-                self._watchdog()
+        poller = EndpointPoller(self.links)
+        try:
+            while not self.stop.is_set():
+                now = time.monotonic()
+                if now - last_hb >= HEARTBEAT_PERIOD:
+                    last_hb = now
+                    for vid in self.ids:
+                        self._send(vid, lambda link: heartbeat_message(link.mav, vehicle=False))
+                for vid, link in poller.wait(0.01):
+                    for msg in link.receive():
+                        if msg.get_type() == "LOCAL_POSITION_NED":
+                            self._on_telemetry(vid, msg)
+                if self.clock == "wallclock":
+                    self._watchdog()
+        finally:
+            poller.close()
 
     def close(self) -> None:
         for sub in self.subscribers:
@@ -189,6 +192,7 @@ def main(args: argparse.Namespace) -> int:
     use_compact_runtime()
     with zenoh.open(config_from_args(args)) as session:
         gw = Gateway(session, args.swarm, args.scenario, args.overrides, ports, args.clock, args.command_age_limit)
+        freeze_startup_objects()
         signal.signal(signal.SIGTERM, lambda *_: gw.stop.set())
         signal.signal(signal.SIGINT, lambda *_: gw.stop.set())
         print(f"gateway bridging {len(ports)} vehicles ({args.clock})", flush=True)

@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from swarm.assembly import Assembly, assemble
-from swarm.mavlink_udp import VELOCITY_ONLY_MASK, MavlinkUdp, heartbeat, three, wait_readable
+from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat, three
+from swarm.runtime.heap import freeze_startup_objects
 from swarm.scenario import load_scenario
 from swarm.sim.safety_monitor import SafetyMonitor
 from sim_plant.integrator import rk4_step
@@ -59,6 +60,7 @@ class VehicleServer:
         self.substeps = int(round(self.period / self.dt))
         self.ticks = int(round(s.simulation.duration / self.period))
         self.endpoints = {i: MavlinkUdp(i, 1, bind=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
+        self.poller = EndpointPoller(self.endpoints)
         self.state = asm.plant.initial_state(asm.x0)
         self.x = asm.plant.measured(self.state).copy()
         self.x_prev = self.x.copy()
@@ -93,8 +95,7 @@ class VehicleServer:
         """Velocity setpoints received within ``timeout``: id -> (time_boot_ms, u)."""
         got: dict[int, tuple[int, np.ndarray]] = {}
         m = self.asm.scenario.m
-        for ep in wait_readable(list(self.endpoints.values()), timeout):
-            vid = next(i for i, e in self.endpoints.items() if e is ep)
+        for vid, ep in self.poller.wait(timeout):
             for arrival, msg in ep.receive_stamped():
                 if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
                     stamp = int(msg.time_boot_ms)
@@ -119,7 +120,7 @@ class VehicleServer:
             if self.stop.is_set() or time.monotonic() > deadline:
                 raise TimeoutError("no gateway connected to every vehicle")
             self._heartbeats()
-            for ep in wait_readable(list(self.endpoints.values()), 0.05):
+            for _, ep in self.poller.wait(0.05):
                 ep.receive()
 
     def run_lockstep(self) -> None:
@@ -181,6 +182,7 @@ class VehicleServer:
         }
 
     def close(self) -> None:
+        self.poller.close()
         for ep in self.endpoints.values():
             ep.close()
 
@@ -193,6 +195,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"swarm plant: --ports needs {len(asm.ids)} ports, got {len(ports)}", file=sys.stderr)
         return 2
     server = VehicleServer(asm, ports)
+    freeze_startup_objects()
     signal.signal(signal.SIGTERM, lambda *_: server.stop.set())
     signal.signal(signal.SIGINT, lambda *_: server.stop.set())
     print(f"plant serving {len(ports)} vehicles on udp 127.0.0.1:{ports[0]}..{ports[-1]} ({args.clock})", flush=True)

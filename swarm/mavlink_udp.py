@@ -11,6 +11,7 @@ import select
 import socket
 import struct
 import time
+from collections.abc import Mapping
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -89,10 +90,29 @@ class MavlinkUdp:
         self.sock.close()
 
 
-def wait_readable(endpoints: list[MavlinkUdp], timeout: float) -> list[MavlinkUdp]:
-    """Endpoints with data waiting, after at most ``timeout`` seconds."""
-    ready, _, _ = select.select([e.sock for e in endpoints], [], [], timeout)
-    return [e for e in endpoints if e.sock in ready]
+class EndpointPoller:
+    """Waits until any of a fixed set of endpoints has data (epoll: the set is registered once, and
+    a wait costs what is ready, not how many endpoints there are).
+
+    Parameters
+    ----------
+    endpoints : Mapping[int, MavlinkUdp]
+        Endpoint of each vehicle id.
+    """
+
+    def __init__(self, endpoints: Mapping[int, MavlinkUdp]):
+        self._epoll = select.epoll()
+        self._by_fd: dict[int, tuple[int, MavlinkUdp]] = {}
+        for vid, ep in endpoints.items():
+            self._epoll.register(ep.sock.fileno(), select.EPOLLIN)
+            self._by_fd[ep.sock.fileno()] = (vid, ep)
+
+    def wait(self, timeout: float) -> list[tuple[int, MavlinkUdp]]:
+        """(vehicle id, endpoint) of every endpoint with data waiting, after at most ``timeout`` s."""
+        return [self._by_fd[fd] for fd, _ in self._epoll.poll(timeout)]
+
+    def close(self) -> None:
+        self._epoll.close()
 
 
 def heartbeat_message(mav: Any, vehicle: bool) -> Any:

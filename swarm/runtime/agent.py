@@ -37,6 +37,7 @@ import zenoh
 from swarm.assembly import assemble
 from swarm.control.agent_controller import AgentController, NeighbourData, SensedAgent
 from swarm.control.qp_filter import FilterStatus
+from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import Scenario, load_scenario
@@ -302,6 +303,7 @@ def main(args: argparse.Namespace) -> int:
     use_compact_runtime()
     with zenoh.open(config_from_args(args)) as session:
         node = AgentNode(session, args.swarm, scenario, args.id, args.clock)
+        freeze_startup_objects()
         code = 0
         try:
             raise_on_stop_signals()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarm.control.barriers import BarrierField
@@ -29,6 +31,7 @@ class SafetyMonitor:
         h = self.barriers.value(x)
         np.minimum(self.min_h, h, out=self.min_h)
         if self._pairs[0].size:
-            d = np.linalg.norm(x[self._pairs[0]] - x[self._pairs[1]], axis=-1)
-            self.min_distance = min(self.min_distance, float(d.min()))
+            gap = x[self._pairs[0]] - x[self._pairs[1]]
+            closest = float(np.einsum("ij,ij->i", gap, gap).min())
+            self.min_distance = min(self.min_distance, math.sqrt(closest))
         return h
