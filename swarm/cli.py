@@ -11,6 +11,7 @@ import numpy as np
 
 from swarm.control.design import DesignError
 from swarm.control.matching import MatchingError
+from swarm.runtime.topology import MODES, PEER_MESH_MAX_AGENTS
 from swarm.scenario import ScenarioError, load_scenario
 
 
@@ -98,7 +99,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.overrides)
     out = args.out or Path("runs") / (scenario.name.replace("/", "_") + "-net")
-    return run_swarm(scenario, args.scenario, args.overrides, out, args.clock, args.quiet)
+    return run_swarm(scenario, args.scenario, args.overrides, out, args.clock, args.quiet, session_mode=args.mode)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -152,6 +153,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output directory (default runs/<scenario name>-net)")
     p.add_argument("--clock", choices=["lockstep", "wallclock"], default="lockstep",
                    help="lockstep: simulated time, deterministic, matches swarm sim; wallclock: real time")
+    p.add_argument("--mode", choices=MODES, default="auto",
+                   help="Zenoh mode of gateway and agents: peer (direct links, lowest latency), client (one link "
+                        "each, through the router: least work per process); auto: peer up to "
+                        f"{PEER_MESH_MAX_AGENTS} agents, client beyond")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_run)
 

@@ -103,8 +103,12 @@ class AgentNode:
         self.telemetry_sub = session.declare_subscriber(telemetry_key(swarm, agent_id),
                                                         zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
         self.handles: list[Any] = [*self.state_subs.values(), self.telemetry_sub,
-                                   session.declare_queryable(state_key(swarm, agent_id), self._on_query),
-                                   session.liveliness().declare_token(alive_key(swarm, "agent", agent_id))]
+                                   session.declare_queryable(state_key(swarm, agent_id), self._on_query)]
+
+    def announce(self) -> None:
+        """Declare the liveliness token: the agent is ready to step (the gateway starts the vehicles
+        once every agent has), so only call it right before the control loop."""
+        self.handles.append(self.session.liveliness().declare_token(alive_key(self.swarm, "agent", self.id)))
 
     # ---- receiving -------------------------------------------------------------------------
     def _accept(self, handler: Callable[[bytes, int], None], payload: bytes, sender: int) -> None:
@@ -309,6 +313,7 @@ def main(args: argparse.Namespace) -> int:
             raise_on_stop_signals()
             if args.clock == "wallclock":
                 node.query_neighbours()
+            node.announce()
             (node.run_lockstep if args.clock == "lockstep" else node.run_wallclock)()
         except Interrupted:
             pass

@@ -26,6 +26,7 @@ from swarm.assembly import assemble
 from swarm.recording import RECORDED_KINDS, Recorder
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
+from swarm.runtime import topology
 from swarm.runtime.session import session_config
 from swarm.scenario import Scenario
 from swarm.wire import Rejected, decode_telemetry, telemetry_key
@@ -145,16 +146,18 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
 
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
               quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
-              record: bool = True, session_mode: str = "peer") -> int:
+              record: bool = True, session_mode: str = "auto") -> int:
     """One networked run; returns the exit status (0 = completed, 2 = the scenario cannot run so).
 
     ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
     sample CPU and memory with it). ``record=False`` records only the agents' final counters, so
     that the launcher does not compete with the swarm for CPU; metrics.json then holds the counters.
     ``session_mode`` is the Zenoh mode of the gateway and the agents: ``peer`` (direct links between
-    peers, lowest latency) or ``client`` (one link each, through the router: less work per process).
+    peers, lowest latency), ``client`` (one link each, through the router: less work per process) or
+    ``auto`` (:func:`swarm.runtime.topology.session_mode`).
     """
     asm = assemble(scenario)
+    session_mode = topology.session_mode(session_mode, len(asm.ids))
     problems = lockstep_problems(scenario) if clock == "lockstep" else []
     if problems:
         print("swarm run: " + "\n  ".join(["cannot run in lockstep:", *problems]), file=sys.stderr)
@@ -187,7 +190,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 launch.start("gateway", ["gateway", *common, *zenoh_args, "--ports", ports, "--clock", clock], False)
                 for i in asm.ids:
                     launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock], True)
-                print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, router {router}, pids {launch.pids()}",
+                print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of router {router}, "
+                      f"pids {launch.pids()}",
                       file=sys.stderr, flush=True)
                 status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted, every_second)
             finally:
