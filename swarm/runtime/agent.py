@@ -191,10 +191,10 @@ class AgentNode:
         theta = self.ctrl.theta.copy()
         out = self.ctrl.step(k * self.period, tel.x, view, sensed)
         status = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
+        self.cmd_pub.put(encode_command(CommandMsg(self.id, k, k * self.period, out.u)))  # the vehicle waits for it
         state = encode_state(StateMsg(self.id, k, k * self.period, tel.x, out.z, out.delta, out.u, theta.reshape(-1), status))
         self.last_state_payload = state
         self.state_pub.put(state)
-        self.cmd_pub.put(encode_command(CommandMsg(self.id, k, k * self.period, out.u)))
         self.counts["ticks"] += 1
 
     def _prune(self, k: int) -> None:
