@@ -10,8 +10,9 @@ Two clocks:
     until it holds a setpoint stamped t_k for every vehicle and integrates one control period.
     Deterministic, and as fast as the swarm computes.
 ``wallclock``
-    Real time. The plant integrates continuously with the latest setpoint of each vehicle held,
-    and reports at every control period (as a real or SITL vehicle would).
+    Real time. The plant reports at every control period (as a real or SITL vehicle would) and
+    integrates each period at its end with the last setpoint of each vehicle that arrived by then,
+    held over the period (the zero-order hold of ``swarm sim``).
 
 At the end it writes ``plant.json`` with the true final state and the minima of every barrier and
 of the inter-agent distance over every integration step (the truth the run's metrics use).
