@@ -26,7 +26,10 @@ with zenoh.open(zenoh.Config()) as session:
         print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
     print("blocking", flush=True)
     try:
-        sub.handler.recv()
+        try:
+            sub.handler.recv()
+        except Exception:  # what message handling catches must not swallow the stop
+            print("swallowed", flush=True)
     except Interrupted as err:
         print(f"interrupted by {err}", flush=True)
     sub.undeclare()
@@ -52,5 +55,5 @@ def test_deadline_and_sigterm_end_a_blocking_receive():
     assert lines[0] == "deadline refused before setup"
     waited = float(lines[1].split()[-1])
     assert 0.3 <= waited < 1.0
-    assert "interrupted by SIGTERM" in " ".join(lines), (lines, err)
+    assert "interrupted by SIGTERM" in " ".join(lines) and "swallowed" not in lines, (lines, err)
     assert proc.returncode == 0, err

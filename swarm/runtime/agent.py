@@ -120,22 +120,19 @@ class AgentNode:
         except Exception:  # a handler bug must not stop the agent
             self.rejected["handler_error"] += 1
 
-    def _take_telemetry(self, block: bool) -> bool:
-        """One telemetry sample (waiting for it if ``block``); False when none was waiting."""
-        sample = self.telemetry_sub.handler.recv() if block else self.telemetry_sub.handler.try_recv()
+    def _take(self, sub: zenoh.Subscriber, handler: Callable[[bytes, int], None], sender: int, block: bool) -> bool:
+        """Pass one sample of ``sub`` to ``handler`` (waiting for it if ``block``); False when none was waiting."""
+        sample = sub.handler.recv() if block else sub.handler.try_recv()
         if sample is None:
             return False
-        self._accept(self._on_telemetry, bytes(sample.payload), self.id)
+        self._accept(handler, bytes(sample.payload), sender)
         return True
 
+    def _take_telemetry(self, block: bool) -> bool:
+        return self._take(self.telemetry_sub, self._on_telemetry, self.id, block)
+
     def _take_state(self, j: int, block: bool) -> bool:
-        """One state sample of neighbour ``j`` (waiting for it if ``block``); False when none was waiting."""
-        handler = self.state_subs[j].handler
-        sample = handler.recv() if block else handler.try_recv()
-        if sample is None:
-            return False
-        self._accept(self._on_state, bytes(sample.payload), j)
-        return True
+        return self._take(self.state_subs[j], self._on_state, j, block)
 
     def _drain(self) -> None:
         """Everything that arrived since the last tick, without waiting."""

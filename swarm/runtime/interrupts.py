@@ -13,12 +13,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 
-class Interrupted(Exception):
-    """SIGTERM or SIGINT arrived."""
+class Interrupted(BaseException):
+    """SIGTERM or SIGINT arrived (a BaseException, like KeyboardInterrupt: ``except Exception``
+    around message handling must not swallow it)."""
 
 
-class WaitTimeout(Exception):
-    """The deadline of a :func:`deadline` block passed."""
+class WaitTimeout(BaseException):
+    """The deadline of a :func:`deadline` block passed (a BaseException for the same reason)."""
 
 
 _armed = False
