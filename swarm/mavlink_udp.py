@@ -70,9 +70,7 @@ class MavlinkUdp:
                 data, ancillary, _, addr = self.sock.recvmsg(MAX_DATAGRAM, socket.CMSG_SPACE(TIMESPEC.size))
             except BlockingIOError:
                 return out
-            arrival = next((sec + nsec * 1e-9 for level, kind, raw in ancillary
-                            if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(raw) == TIMESPEC.size
-                            for sec, nsec in [TIMESPEC.unpack(raw)]), time.time())
+            arrival = _arrival_time(ancillary)
             if self.peer is None:
                 self.peer = addr
             try:
@@ -88,6 +86,15 @@ class MavlinkUdp:
 
     def close(self) -> None:
         self.sock.close()
+
+
+def _arrival_time(ancillary: list[tuple[int, int, bytes]]) -> float:
+    """The kernel's receive timestamp of a datagram (s, ``time.time()`` clock); now if it has none."""
+    for level, kind, raw in ancillary:
+        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(raw) == TIMESPEC.size:
+            sec, nsec = TIMESPEC.unpack(raw)
+            return sec + nsec * 1e-9
+    return time.time()
 
 
 class EndpointPoller:
