@@ -63,7 +63,8 @@ class MavlinkUdp:
 
     def receive_stamped(self) -> list[tuple[float, Any]]:
         """Like :meth:`receive`, each message with the kernel's arrival time of its datagram
-        (s, the clock of ``time.time()``): exact however late the socket is read."""
+        (s, the clock of ``time.time()``): exact however late the socket is read. (Linux starts
+        stamping a moment after the first socket asks; a datagram before that is stamped when read.)"""
         out: list[tuple[float, Any]] = []
         while True:
             try:

@@ -12,6 +12,16 @@ def test_messages_carry_their_arrival_time_however_late_they_are_read():
     vehicle = MavlinkUdp(1, 1, bind=("127.0.0.1", 0))
     gcs = MavlinkUdp(255, 190, peer=("127.0.0.1", vehicle.port))
     try:
+        # Linux turns receive timestamps on a moment after the first socket asks (a deferred switch);
+        # a datagram that arrives before is stamped when it is read. A real run is long past that:
+        # wait until a datagram read 50 ms late shows it.
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            gcs.send(gcs.mav.heartbeat_encode(6, 8, 0, 0, 4))
+            time.sleep(0.05)
+            stamps = [arrival for arrival, _ in vehicle.receive_stamped()]
+            if stamps and time.time() - stamps[0] > 0.03:
+                break
         sent = time.time()
         gcs.send(gcs.mav.set_position_target_local_ned_encode(40, 1, 1, 1, 3527, 0, 0, 0, 1.5, -0.5, 0, 0, 0, 0, 0, 0))
         time.sleep(0.3)
