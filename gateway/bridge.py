@@ -26,6 +26,7 @@ import numpy as np
 import zenoh
 
 from swarm.assembly import agents_in_order
+from swarm.control.sensed import SensedAgents
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.session import config_from_args, use_compact_runtime
@@ -55,6 +56,8 @@ class Gateway:
         self.send_locks = {i: threading.Lock() for i in self.ids}
         self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i)) for i in self.ids}
         self.index = {i: a for a, i in enumerate(self.ids)}
+        self.id_array = np.array(self.ids, dtype=int)
+        self.nobody = SensedAgents.nobody(self.n)
         self.latest: dict[int, TelemetryMsg] = {}
         self.positions = np.full((len(self.ids), self.n), np.nan)
         self.velocities = np.zeros((len(self.ids), self.n))
@@ -108,14 +111,14 @@ class Gateway:
             with np.errstate(invalid="ignore"):
                 near = np.einsum("ij,ij->i", gap, gap) <= self.reach**2
             near[a] = False
-            tel.others = {self.ids[j]: (positions[j], velocities[j]) for j in np.flatnonzero(near).tolist()}
+            tel.others = SensedAgents(self.id_array[near], positions[near], velocities[near])
         self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
         self.counts["telemetry"] += 1
 
     def _on_telemetry(self, vid: int, msg) -> None:
         k = int(msg.time_boot_ms) // self.period_ms
         tel = TelemetryMsg(vid, k, k * self.period, np.array([msg.x, msg.y, msg.z][: self.n], dtype=float),
-                           np.array([msg.vx, msg.vy, msg.vz][: self.n], dtype=float))
+                           np.array([msg.vx, msg.vy, msg.vz][: self.n], dtype=float), self.nobody)
         self.latest[vid] = tel
         if self.reach is None:
             self._publish(tel)

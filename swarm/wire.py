@@ -26,11 +26,13 @@ controller.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import msgpack
 import numpy as np
+
+from swarm.control.sensed import SensedAgents
 
 SCHEMA_VERSION = 2
 MAX_PAYLOAD = 65536
@@ -94,14 +96,14 @@ class CommandMsg:
 @dataclass(slots=True)
 class TelemetryMsg:
     """Vehicle i's measured state x (n,) and velocity v (n,) at tick k, and - when the swarm uses
-    the inter-agent barrier - the other vehicles in reach of it: ``others`` maps id -> (x, v)."""
+    the inter-agent barrier - the other vehicles in reach of it (none otherwise)."""
 
     id: int
     k: int
     t: float
     x: np.ndarray
     v: np.ndarray
-    others: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    others: SensedAgents
 
 
 @dataclass(slots=True)
@@ -130,9 +132,7 @@ def encode_command(m: CommandMsg) -> bytes:
 
 
 def encode_telemetry(m: TelemetryMsg) -> bytes:
-    ids = sorted(m.others)
-    others = {"ids": ids, "x": b"".join(_floats(m.others[j][0]) for j in ids),
-              "vel": b"".join(_floats(m.others[j][1]) for j in ids)}
+    others = {"ids": m.others.ids.tolist(), "x": _floats(m.others.x), "vel": _floats(m.others.v)}
     return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v), "others": others})
 
 
@@ -222,15 +222,15 @@ def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> Te
     if not isinstance(raw, dict):
         raise Rejected("bad_others")
     ids = raw.get("ids")
-    if (not isinstance(ids, list) or len(ids) > MAX_OTHERS
-            or not all(isinstance(j, int) and not isinstance(j, bool) and j in known and j != sender for j in ids)
-            or len(set(ids)) != len(ids)):
+    if not isinstance(ids, list) or len(ids) > MAX_OTHERS or not set(map(type, ids)) <= {int}:  # no bool, no float
+        raise Rejected("bad_others")
+    distinct = set(ids)
+    if len(distinct) != len(ids) or not distinct <= known or sender in distinct:
         raise Rejected("bad_others")
     k, t = _int(doc, "k"), _time(doc)
     x, v, pos, vel = _floats_of([(doc.get("x"), "bad_x", n), (doc.get("vel"), "bad_vel", n),
                                  (raw.get("x"), "bad_others", n * len(ids)), (raw.get("vel"), "bad_others", n * len(ids))])
-    pos, vel = pos.reshape(len(ids), n), vel.reshape(len(ids), n)
-    return TelemetryMsg(doc["id"], k, t, x, v, {j: (pos[a], vel[a]) for a, j in enumerate(ids)})
+    return TelemetryMsg(doc["id"], k, t, x, v, SensedAgents(np.array(ids, dtype=int), pos.reshape(-1, n), vel.reshape(-1, n)))
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:

@@ -6,8 +6,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from swarm.assembly import Assembly, assemble
-from swarm.control.agent_controller import NeighbourData, SensedAgent
+from swarm.control.agent_controller import NeighbourData
 from swarm.control.qp_filter import FilterStatus
+from swarm.control.sensed import SensedAgents
 from swarm.scenario import load_scenario
 
 from conftest import SCENARIOS
@@ -32,10 +33,10 @@ def checked_step(asm: Assembly, z, x, neighbours, sensed, theta_scale, t=3.0):
     assert np.all(s.barriers.value(z1) >= (1 - s.alpha0 * period) * s.barriers.value(z0) + upsilon * period - 1e-7)
     pairs = s.pairs
     decay = pairs.responsibility * pairs.alpha * period
-    for a in sensed.values():
-        if np.linalg.norm(a.x - z0) <= pairs.sensing_radius:
-            before = np.sum((z0 - a.x) ** 2) - pairs.distance**2
-            after = np.sum((z1 - a.x) ** 2) - pairs.distance**2
+    for other in sensed.x:
+        if np.linalg.norm(other - z0) <= pairs.sensing_radius:
+            before = np.sum((z0 - other) ** 2) - pairs.distance**2
+            after = np.sum((z1 - other) ** 2) - pairs.distance**2
             assert after >= (1 - decay) * before - 1e-7
     return out.status
 
@@ -53,8 +54,9 @@ def test_every_row_holds_on_the_true_barriers_when_feasible(name, z, offset, oth
     barriers = asm.controller(2).settings.barriers
     distance = asm.controller(2).settings.pairs.distance
     assume(np.all(barriers.value(z) > 0))
-    sensed = {10 + k: SensedAgent(z + o, np.zeros(2)) for k, o in enumerate(others)}
-    assume(all(np.linalg.norm(a.x - z) > distance for a in sensed.values()))
+    positions = np.array([z + o for o in others]).reshape(-1, 2)
+    sensed = SensedAgents(np.arange(10, 10 + len(others)), positions, np.zeros_like(positions))
+    assume(all(np.linalg.norm(p - z) > distance for p in positions))
     neighbours = {j: NeighbourData(z + rng.normal(size=2) * 2, z + rng.normal(size=2) * 2) for j in asm.graph.neighbours(2)}
     checked_step(asm, z, z + offset, neighbours, sensed, rng.uniform(0.5, 1.5, size=(2, 1)))
 
@@ -65,7 +67,7 @@ def test_active_obstacle_pair_and_speed_rows_together():
     asm = ASM["rates/ring_50hz"]
     z = np.array([-4.9, -1.25])
     neighbours = {j: NeighbourData(np.array([4.0, 3.0]), np.array([4.0, 3.0])) for j in asm.graph.neighbours(2)}
-    sensed = {7: SensedAgent(np.array([-4.3, -2.0]), np.zeros(2))}
+    sensed = SensedAgents(np.array([7]), np.array([[-4.3, -2.0]]), np.zeros((1, 2)))
     status = checked_step(asm, z, z, neighbours, sensed, 1.0)
     assert status is FilterStatus.SOLVED
 

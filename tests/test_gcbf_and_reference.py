@@ -46,6 +46,9 @@ def test_held_step_is_the_exact_solution_with_held_input():
     sol = solve_ivp(rhs, (0, ref.period), z, rtol=1e-12, atol=1e-12)
     assert np.allclose(ref.step(z, x, r, c, d), sol.y[:, -1], atol=1e-9)
     assert np.allclose(ref.drift_without_delta(z, x, r, c) - ref.b_theta @ d, rhs(0, z))
+    drift0, z_free = ref.free_motion(z, x, r, c)  # the controller's one-product form of both
+    assert np.allclose(drift0 - ref.b_theta @ d, rhs(0, z), atol=1e-12)
+    assert np.allclose(z_free - ref.step_map @ d, sol.y[:, -1], atol=1e-9)
 
 
 def test_reference_command_equilibrium_is_the_target():

@@ -18,12 +18,23 @@ except RuntimeError:
 raise_on_stop_signals()
 with zenoh.open(zenoh.Config()) as session:
     sub = session.declare_subscriber("test/never", zenoh.handlers.RingChannel(4))
+    with deadline(5.0):  # leaves the timer set for 5 s: the next, shorter block must set it again
+        pass
     start = time.monotonic()
     try:
         with deadline(0.3):
             sub.handler.recv()
     except WaitTimeout:
         print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
+    with deadline(0.1):  # the timer fires after 0.1 s, inside the next block, which runs on to its end
+        pass
+    start = time.monotonic()
+    try:
+        with deadline(0.6):
+            sub.handler.recv()
+    except WaitTimeout:
+        print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
+    time.sleep(0.3)  # no block open: a timer still set must not raise
     print("blocking", flush=True)
     try:
         try:
@@ -53,7 +64,8 @@ def test_deadline_and_sigterm_end_a_blocking_receive():
             proc.kill()
     lines += out.split()
     assert lines[0] == "deadline refused before setup"
-    waited = float(lines[1].split()[-1])
-    assert 0.3 <= waited < 1.0
+    short, moved_on = (float(line.split()[-1]) for line in lines[1:3])
+    assert 0.3 <= short < 1.0
+    assert 0.6 <= moved_on < 1.3
     assert "interrupted by SIGTERM" in " ".join(lines) and "swallowed" not in lines, (lines, err)
     assert proc.returncode == 0, err

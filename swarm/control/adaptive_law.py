@@ -69,5 +69,5 @@ class AdaptiveLaw:
         new = theta + period * self.rate(error, regressor)
         if self._lower is None or self._upper is None:
             return new, False
-        clipped = np.clip(new, self._lower, self._upper)
-        return clipped, bool(np.any(clipped != new))
+        clipped = np.minimum(np.maximum(new, self._lower), self._upper)
+        return clipped, bool((clipped != new).any())

@@ -21,6 +21,7 @@ from swarm.control.qp_filter import INPUT_LIMIT, OBSTACLE, OTHER_AGENT, FilterSt
 from swarm.control.reference_model import ReferenceModel
 from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
+from swarm.control.sensed import SensedAgents
 
 
 @dataclass(slots=True)
@@ -29,14 +30,6 @@ class NeighbourData:
 
     x: np.ndarray
     z: np.ndarray
-
-
-@dataclass(slots=True)
-class SensedAgent:
-    """Another agent within sensing range: position (n,) in m and velocity (n,) in m/s."""
-
-    x: np.ndarray
-    v: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -186,11 +179,12 @@ class AgentController:
         self._zero = np.zeros(n)
         self._target_sums: dict[frozenset[int], np.ndarray] = {}
         self._polytope = inner_polytope(n)
+        self._directions_b = self._polytope[0] @ settings.reference.b  # D B, shape (R, m)
         self.clipped_commands = 0
         self.projections = 0
 
     def step(self, t: float, x: np.ndarray, neighbours: Mapping[int, NeighbourData],
-             sensed: Mapping[int, SensedAgent] | None = None) -> ControlOutput:
+             sensed: SensedAgents | None = None) -> ControlOutput:
         """Advance one control period.
 
         Parameters
@@ -202,8 +196,8 @@ class AgentController:
         neighbours : Mapping[int, NeighbourData]
             Usable data of the graph neighbours; a neighbour missing here counts as a dropped
             link for this step (left out of every sum and of Delta*).
-        sensed : Mapping[int, SensedAgent], optional
-            Other agents (any, not only neighbours) for the inter-agent barrier.
+        sensed : SensedAgents, optional
+            Other agents (any, not only neighbours; never this one) for the inter-agent barrier.
         """
         s = self.settings
         ref = s.reference
@@ -229,8 +223,7 @@ class AgentController:
         b_mat = ref.b
 
         h_z = s.barriers.value(z)
-        drift0 = ref.drift_without_delta(z, x, r, coupling_z)
-        z_free = ref.free_step(z, x, r, coupling_z)  # z_{k+1} = z_free - step_map Delta
+        drift0, z_free = ref.free_motion(z, x, r, coupling_z)  # z' and z_{k+1} are these - (B Theta, step_map) Delta
         rows, classes = self._rows(t, x, z, drift0, z_free, h_z, u0, theta2, sensed)
         status: FilterStatus | None = None
         delta = delta_star
@@ -242,9 +235,7 @@ class AgentController:
 
         regressor = regressor0.copy()
         regressor[n:2 * n] -= delta
-        u = u0 - theta2 @ delta
-        u = self._backstop(u, b_mat)
-        self._last_command = b_mat @ u
+        u, self._last_command = self._backstop(u0 - theta2 @ delta, b_mat)
         self._last_regressor_norm = math.sqrt(float(regressor @ regressor))
         if s.adaptation:
             self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
@@ -253,9 +244,10 @@ class AgentController:
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status)
 
     def _rows(self, t: float, x: np.ndarray, z: np.ndarray, drift0: np.ndarray, z_free: np.ndarray, h_z: np.ndarray,
-              u0: np.ndarray, theta2: np.ndarray, sensed: Mapping[int, SensedAgent] | None
-              ) -> tuple[tuple[np.ndarray, np.ndarray] | None, np.ndarray | None]:
-        """Every QP row of this step with its priority class, or (None, None) when there is none.
+              u0: np.ndarray, theta2: np.ndarray, sensed: SensedAgents | None
+              ) -> tuple[tuple[np.ndarray, np.ndarray] | None, list[tuple[int, int]] | None]:
+        """Every QP row of this step with the priority class and row count of each block of rows,
+        or (None, None) when there is none.
 
         ``drift0`` is z' at Delta = 0 (the motion of the continuous barrier condition) and ``z_free``
         z_{k+1} at Delta = 0 (that of the sampled one).
@@ -272,36 +264,35 @@ class AgentController:
             if rows is not None:
                 mats.append(rows[0])
                 vecs.append(rows[1])
-                classes.append(np.full(len(rows[1]), priority))
+                classes.append((priority, len(rows[1])))
 
         if s.filter_enabled and len(s.barriers):
             upsilon = s.buffer(BufferInputs(t, x, self._last_drift, self._last_regressor_norm), s.barriers, s.alpha0)
             add(barrier_rows(h_z, s.barriers.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale), OBSTACLE)
         if s.filter_enabled and s.pairs is not None and sensed:
             add(self._pair_rows(z, sensed, free, motion_map, scale), OTHER_AGENT)
-        b_theta2 = ref.b @ theta2
-        b_u0 = ref.b @ u0
-        directions, cscale = self._polytope
-        if s.limits.speed is not None:
-            add(velocity_rows(directions, cscale, b_u0, b_theta2, self._zero, s.limits.speed), INPUT_LIMIT)
-        if s.limits.accel is not None:
-            add(velocity_rows(directions, cscale, b_u0, b_theta2, self._last_command, s.limits.accel * ref.period),
-                INPUT_LIMIT)
+        limits = s.limits
+        if limits.speed is not None or limits.accel is not None:
+            directions, cscale = self._polytope
+            d_b = self._directions_b
+            d_b_u0 = d_b @ u0
+            if limits.speed is not None:
+                add(velocity_rows(d_b, theta2, d_b_u0, cscale * limits.speed), INPUT_LIMIT)
+            if limits.accel is not None:
+                add(velocity_rows(d_b, theta2, d_b_u0 - directions @ self._last_command, cscale * limits.accel * ref.period),
+                    INPUT_LIMIT)
         if not mats:
             return None, None
         if len(mats) == 1:
-            return (mats[0], vecs[0]), classes[0]
-        return (np.vstack(mats), np.concatenate(vecs)), np.concatenate(classes)
+            return (mats[0], vecs[0]), classes
+        return (np.vstack(mats), np.concatenate(vecs)), classes
 
-    def _pair_rows(self, z: np.ndarray, sensed: Mapping[int, SensedAgent], free: np.ndarray, motion_map: np.ndarray,
+    def _pair_rows(self, z: np.ndarray, sensed: SensedAgents, free: np.ndarray, motion_map: np.ndarray,
                    scale: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Inter-agent rows against every sensed agent within range."""
         pairs = self.settings.pairs
         assert pairs is not None
-        others = [a for j, a in sensed.items() if j != self.settings.agent_id]
-        if not others:
-            return None
-        diff = z - np.array([a.x for a in others])
+        diff = z - sensed.x
         squared = np.einsum("ki,ki->k", diff, diff)
         near = squared <= pairs.sensing_radius**2
         if not near.any():
@@ -310,20 +301,24 @@ class AgentController:
         grad = 2.0 * diff[near]
         carried = 0.0
         if pairs.use_velocity:
-            carried = np.einsum("ki,ki->k", grad, np.array([a.v for a in others])[near]) * scale
+            carried = np.einsum("ki,ki->k", grad, sensed.v[near]) * scale
         return barrier_rows(h, grad, free, motion_map, pairs.responsibility * pairs.alpha * scale, carried)
 
-    def _backstop(self, u: np.ndarray, b_mat: np.ndarray) -> np.ndarray:
-        """Scale u so that ||B u|| <= speed limit (counted); the QP rows normally keep it inside."""
+    def _backstop(self, u: np.ndarray, b_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Scale u so that ||B u|| <= speed limit (counted); the QP rows normally keep it inside.
+
+        Returns u, shape (m,), and the commanded velocity B u, shape (n,) (m/s).
+        """
+        motion = b_mat @ u
         limit = self.settings.limits.speed
         if limit is None:
-            return u
-        motion = b_mat @ u
+            return u, motion
         speed = math.sqrt(float(motion @ motion))
         if speed <= limit * (1.0 + 1e-9):
-            return u
+            return u, motion
         self.clipped_commands += 1
-        return u * (limit / speed)
+        scale = limit / speed
+        return u * scale, motion * scale
 
     def _nominal_delta(self, present: Iterable[int]) -> np.ndarray:
         """Delta*_i = sum_j (x*_j - x*_i) over the neighbours present, cached per neighbour set."""

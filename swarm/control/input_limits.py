@@ -25,33 +25,27 @@ def inner_polytope(n: int) -> tuple[np.ndarray, float]:
     return np.vstack([eye, -eye]), 1.0 / math.sqrt(n)
 
 
-def velocity_rows(
-    directions: np.ndarray,
-    scale: float,
-    b_u0: np.ndarray,
-    b_theta2: np.ndarray,
-    centre: np.ndarray,
-    radius: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Rows keeping B u(Delta) = b_u0 - b_theta2 Delta in the polytope of ``radius`` around ``centre``.
+def velocity_rows(d_b: np.ndarray, theta2: np.ndarray, offset: np.ndarray, bound: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rows keeping the commanded velocity B u(Delta) = B u0 - B theta_2 Delta in a polytope.
+
+    The polytope {v : D (v - centre) <= c r} (directions D and scale c from :func:`inner_polytope`)
+    becomes the rows (-D B theta_2) Delta <= c r - D (B u0 - centre).
 
     Parameters
     ----------
-    directions : ndarray, shape (R, n)
-    scale : float
-        Inscribed-polytope scale from :func:`inner_polytope`.
-    b_u0 : ndarray, shape (n,)
-        B u at Delta = 0 (m/s).
-    b_theta2 : ndarray, shape (n, n)
-        B theta_2.
-    centre : ndarray, shape (n,)
-        Zero for a speed limit, the previous command for a rate limit (m/s).
-    radius : float
-        v_max (m/s), or a_max T for a rate limit.
+    d_b : ndarray, shape (R, m)
+        D B.
+    theta2 : ndarray, shape (m, n)
+        theta_2.
+    offset : ndarray, shape (R,)
+        D (B u0 - centre) (m/s): the centre is zero for a speed limit and the previous command for
+        a rate limit.
+    bound : float
+        c v_max (m/s), or c a_max T for a rate limit.
 
     Returns
     -------
     g_mat : ndarray, shape (R, n)
     g_vec : ndarray, shape (R,)
     """
-    return -directions @ b_theta2, scale * radius - directions @ (b_u0 - centre)
+    return -d_b @ theta2, bound - offset

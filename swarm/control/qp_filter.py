@@ -4,7 +4,11 @@
     subject to  G Delta <= g            (one row per barrier, each row normalised)
 
 The unconstrained minimiser Delta* is returned without a solve when it already satisfies every
-row (it is then the exact optimum).  An infeasible QP falls back to the least-violation problem
+row (it is then the exact optimum).  When it does not, the projection of Delta* onto each violated
+row's boundary is tried first: one that satisfies every other row is the exact optimum (the KKT
+conditions hold with that row alone active, its multiplier 2 * excess > 0; the objective is strictly
+convex, so the optimum is unique).  Otherwise PIQP solves the QP.  An infeasible QP falls back to the
+least-violation problem
 
     minimise    ||Delta - Delta*||^2 + sum_c rho_c (s_c^2 + s_c),
     subject to  G_c Delta - s_c 1 <= g_c,  s_c >= 0     for each priority class c
@@ -17,6 +21,7 @@ the speed and command-rate limits.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 
@@ -24,6 +29,7 @@ import numpy as np
 import piqp
 
 ROW_NORM_FLOOR = 1e-12
+ACTIVE_ROW_TOL = 1e-10  # a projection may exceed another row by this much (PIQP's own tolerance)
 OBSTACLE, OTHER_AGENT, INPUT_LIMIT = 0, 1, 2
 SLACK_WEIGHTS = {OBSTACLE: 1e8, OTHER_AGENT: 1e6, INPUT_LIMIT: 1e4}
 
@@ -66,7 +72,7 @@ def normalise_rows(g_mat: np.ndarray, g_vec: np.ndarray) -> tuple[np.ndarray, np
     """
     norms = np.sqrt(np.einsum("ij,ij->i", g_mat, g_mat))
     degenerate = norms < ROW_NORM_FLOOR
-    scale = np.where(degenerate, 1.0, norms)
+    scale = np.where(degenerate, 1.0, norms) if degenerate.any() else norms
     return g_mat / scale[:, None], g_vec / scale, degenerate
 
 
@@ -99,7 +105,7 @@ class GcbfFilter:
         self.infeasible = 0
 
     def solve(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray,
-              classes: np.ndarray | None = None) -> FilterResult:
+              classes: Sequence[tuple[int, int]] | None = None) -> FilterResult:
         """Project ``delta_star`` onto {Delta : G Delta <= g}.
 
         Parameters
@@ -108,17 +114,25 @@ class GcbfFilter:
             Nominal reference input Delta*.
         g_mat : ndarray, shape (K, n)
         g_vec : ndarray, shape (K,)
-        classes : ndarray of int, shape (K,), optional
-            Priority class of each row (OBSTACLE, OTHER_AGENT, INPUT_LIMIT); all OBSTACLE if omitted.
+        classes : sequence of (int, int), optional
+            Priority class (OBSTACLE, OTHER_AGENT, INPUT_LIMIT) and row count of each block of
+            consecutive rows, counts adding up to K; all rows OBSTACLE if omitted.
+
+        Delta* is checked against the rows as given (a positive row scale does not change which
+        rows hold); they are normalised only when a QP is left to solve.
         """
-        g_mat, g_vec, degenerate = normalise_rows(g_mat, g_vec)
-        if classes is None:
-            classes = np.zeros(g_vec.size, dtype=int)
-        if (degenerate & (g_vec < 0)).any():
-            return self._fallback(delta_star, g_mat, g_vec, classes)
         if (g_mat @ delta_star <= g_vec).all():
             return FilterResult(delta_star.copy(), FilterStatus.INACTIVE, 0.0)
+        g_mat, g_vec, degenerate = normalise_rows(g_mat, g_vec)
+        if classes is None:
+            classes = [(OBSTACLE, g_vec.size)]
+        if degenerate.any() and (g_vec[degenerate] < 0).any():
+            return self._fallback(delta_star, g_mat, g_vec, classes)
+        excess = g_mat @ delta_star - g_vec
         self.solves += 1
+        one_active = _one_active_row(delta_star, g_mat, g_vec, excess)
+        if one_active is not None:
+            return one_active
         cost = -2.0 * delta_star
         if self._solver is None or g_mat.shape[0] != self._rows:
             self._solver = _new_solver()
@@ -132,9 +146,11 @@ class GcbfFilter:
             return FilterResult(delta, FilterStatus.SOLVED, _violation(g_mat, g_vec, delta))
         return self._fallback(delta_star, g_mat, g_vec, classes)
 
-    def _fallback(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray, classes: np.ndarray) -> FilterResult:
+    def _fallback(self, delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray,
+                  blocks: Sequence[tuple[int, int]]) -> FilterResult:
         """Least-violation input, by priority class, when the constraints cannot all hold."""
         self.infeasible += 1
+        classes = np.repeat([c for c, _ in blocks], [count for _, count in blocks])
         n = self.n
         present = sorted(set(int(c) for c in classes))
         slots = {c: k for k, c in enumerate(present)}
@@ -153,6 +169,22 @@ class GcbfFilter:
         solver.solve()
         delta = np.array(solver.result.x[:n])
         return FilterResult(delta, FilterStatus.INFEASIBLE, _violation(g_mat, g_vec, delta))
+
+
+def _one_active_row(delta_star: np.ndarray, g_mat: np.ndarray, g_vec: np.ndarray, excess: np.ndarray) -> FilterResult | None:
+    """The optimum when it has exactly one active row, or None (see the module docstring).
+
+    ``g_mat`` has unit rows (or zero rows, never violated); ``excess`` = G Delta* - g, shape (K,).
+    Every violated row's projection is checked against every row at once.
+    """
+    violated = np.flatnonzero(excess > 0)
+    candidates = delta_star - excess[violated, None] * g_mat[violated]  # shape (V, n)
+    worst = (g_mat @ candidates.T - g_vec[:, None]).max(axis=0)  # largest row excess of each, shape (V,)
+    fits = np.flatnonzero(worst <= ACTIVE_ROW_TOL)
+    if not fits.size:
+        return None
+    best = fits[0]
+    return FilterResult(candidates[best], FilterStatus.SOLVED, max(0.0, float(worst[best])))
 
 
 def _violation(g_mat: np.ndarray, g_vec: np.ndarray, delta: np.ndarray) -> float:

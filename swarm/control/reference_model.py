@@ -40,6 +40,7 @@ class ReferenceModel:
     psi: np.ndarray = field(init=False, repr=False)
     b_theta: np.ndarray = field(init=False, repr=False)
     step_map: np.ndarray = field(init=False, repr=False)
+    free_map: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.a_m.shape[0]
@@ -52,6 +53,10 @@ class ReferenceModel:
         object.__setattr__(self, "psi", ex[:n, n:])
         object.__setattr__(self, "b_theta", self.b @ self.theta)
         object.__setattr__(self, "step_map", self.psi @ self.b_theta)
+        eye_l = self.feedback * np.eye(n)
+        drift = np.hstack([a_z, self.b_theta, self.b_r, eye_l])
+        object.__setattr__(self, "free_map", np.vstack([drift, self.psi @ np.hstack([np.zeros((n, n)), self.b_theta, self.b_r, eye_l])
+                                                        + np.hstack([self.phi, np.zeros((n, 3 * n))])]))
 
     def drift_without_delta(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
         """z' at Delta = 0 (n,): A_m z + B Theta coupling + B_r r + l (x - z); z' = this - B Theta Delta."""
@@ -68,6 +73,21 @@ class ReferenceModel:
             sum_j (z_j - z_i) over the neighbours whose data is in use (m).
         """
         return self.phi @ z + self.psi @ (self.b_theta @ coupling + self.b_r @ r + self.feedback * x)
+
+    def free_motion(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`drift_without_delta` and :meth:`free_step` at once (one product with ``free_map``,
+        shape (2n, 4n), of the stacked inputs [z, coupling, r, x]).
+
+        Returns
+        -------
+        drift0 : ndarray, shape (n,)
+            z' at Delta = 0 (m/s).
+        z_free : ndarray, shape (n,)
+            z after one held period at Delta = 0 (m).
+        """
+        both = self.free_map @ np.concatenate((z, coupling, r, x))
+        n = z.size
+        return both[:n], both[n:]
 
     def step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """z after one period with every input held, for reference input Delta (n,) in metres."""

@@ -35,7 +35,7 @@ from typing import Any
 import zenoh
 
 from swarm.assembly import assemble
-from swarm.control.agent_controller import AgentController, NeighbourData, SensedAgent
+from swarm.control.agent_controller import AgentController, NeighbourData
 from swarm.control.qp_filter import FilterStatus
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
@@ -184,7 +184,7 @@ class AgentNode:
 
     # ---- stepping --------------------------------------------------------------------------
     def _step(self, k: int, tel: TelemetryMsg, view: dict[int, NeighbourData]) -> None:
-        sensed = {j: SensedAgent(x, v) for j, (x, v) in tel.others.items()} if self.sensing else None
+        sensed = tel.others if self.sensing else None
         theta = self.ctrl.theta.copy()
         out = self.ctrl.step(k * self.period, tel.x, view, sensed)
         status = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]

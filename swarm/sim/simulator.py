@@ -16,7 +16,8 @@ from typing import Callable
 import numpy as np
 
 from swarm.assembly import Assembly
-from swarm.control.agent_controller import AgentController, NeighbourData, SensedAgent
+from swarm.control.agent_controller import AgentController, NeighbourData
+from swarm.control.sensed import SensedAgents
 from swarm.control.qp_filter import FilterStatus
 from swarm.sim.network import LinkCounters
 from swarm.sim.safety_monitor import SafetyMonitor
@@ -74,6 +75,7 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     controllers = {i: asm.controller(i) for i in ids}
     network = asm.network()
     sensing = s.interagent is not None and s.interagent.enabled
+    id_array = np.array(ids, dtype=int)
     q = asm.parameter_columns
     series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
     monitor = SafetyMonitor(asm.barriers, len(ids))
@@ -91,11 +93,11 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     for k in range(ticks):
         t = k * period
         reported, velocity = measure(x, x_prev, period)
-        sensed = {i: SensedAgent(reported[a], velocity[a]) for a, i in enumerate(ids)} if sensing else None
+        sensed = SensedAgents(id_array, reported, velocity) if sensing else None
         outputs = []
         for a, i in enumerate(ids):
             series.theta[k, a] = controllers[i].theta
-            out = controllers[i].step(t, reported[a], network.view(t, i), sensed)
+            out = controllers[i].step(t, reported[a], network.view(t, i), None if sensed is None else sensed.without(i))
             outputs.append(out)
             u[a] = setpoint(out.u)
             series.z[k, a] = out.z
