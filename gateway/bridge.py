@@ -173,10 +173,9 @@ class Gateway:
                     last_hb = now
                     for vid in self.ids:
                         self._send(vid, lambda link: heartbeat_message(link.mav, vehicle=False))
-                for vid, link in poller.wait(0.01):
-                    for msg in link.receive():
-                        if msg.get_type() == "LOCAL_POSITION_NED":
-                            self._on_telemetry(vid, msg)
+                for vid, _, msg in poller.receive(0.01):
+                    if msg.get_type() == "LOCAL_POSITION_NED":
+                        self._on_telemetry(vid, msg)
                 if self.clock == "wallclock":
                     self._watchdog()
         finally:

@@ -96,13 +96,12 @@ class VehicleServer:
         """Velocity setpoints received within ``timeout``: id -> (time_boot_ms, u)."""
         got: dict[int, tuple[int, np.ndarray]] = {}
         m = self.asm.scenario.m
-        for vid, ep in self.poller.wait(timeout):
-            for arrival, msg in ep.receive_stamped():
-                if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
-                    stamp = int(msg.time_boot_ms)
-                    got[vid] = (stamp, np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
-                    if stamp in self._sent_at:  # telemetry out -> this vehicle's command in (kernel arrival time)
-                        self.chain_latency_s.append(arrival - self._sent_at[stamp])
+        for vid, arrival, msg in self.poller.receive(timeout):
+            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
+                stamp = int(msg.time_boot_ms)
+                got[vid] = (stamp, np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
+                if stamp in self._sent_at:  # telemetry out -> this vehicle's command in (kernel arrival time)
+                    self.chain_latency_s.append(arrival - self._sent_at[stamp])
         return got
 
     def _integrate_period(self) -> None:

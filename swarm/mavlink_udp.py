@@ -7,6 +7,7 @@ yaw, yaw rate); frames are LOCAL_NED.
 
 from __future__ import annotations
 
+import itertools
 import select
 import socket
 import struct
@@ -18,6 +19,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 VELOCITY_ONLY_MASK = 3527
 MAX_DATAGRAM = 4096
+MAX_PASSES = 8  # datagrams read per endpoint in one EndpointPoller.receive
 SO_TIMESTAMPNS = 35  # Linux (asm-generic/socket.h); Python's socket module does not name it
 TIMESPEC = struct.Struct("qq")
 
@@ -61,12 +63,15 @@ class MavlinkUdp:
         """Every complete, valid message waiting on the socket (never raises on bad bytes)."""
         return [msg for _, msg in self.receive_stamped()]
 
-    def receive_stamped(self) -> list[tuple[float, Any]]:
+    def receive_stamped(self, limit: int | None = None) -> list[tuple[float, Any]]:
         """Like :meth:`receive`, each message with the kernel's arrival time of its datagram
         (s, the clock of ``time.time()``): exact however late the socket is read. (Linux starts
-        stamping a moment after the first socket asks; a datagram before that is stamped when read.)"""
+        stamping a moment after the first socket asks; a datagram before that is stamped when read.)
+
+        ``limit`` reads at most that many datagrams (every waiting one when None).
+        """
         out: list[tuple[float, Any]] = []
-        while True:
+        for _ in itertools.repeat(None) if limit is None else range(limit):
             try:
                 data, ancillary, _, addr = self.sock.recvmsg(MAX_DATAGRAM, socket.CMSG_SPACE(TIMESPEC.size))
             except BlockingIOError:
@@ -84,6 +89,7 @@ class MavlinkUdp:
                     self.bad_datagrams += 1
                 else:
                     out.append((arrival, msg))
+        return out
 
     def close(self) -> None:
         self.sock.close()
@@ -118,6 +124,24 @@ class EndpointPoller:
     def wait(self, timeout: float) -> list[tuple[int, MavlinkUdp]]:
         """(vehicle id, endpoint) of every endpoint with data waiting, after at most ``timeout`` s."""
         return [self._by_fd[fd] for fd, _ in self._epoll.poll(timeout)]
+
+    def receive(self, timeout: float, passes: int = MAX_PASSES) -> list[tuple[int, float, Any]]:
+        """Messages that are waiting, after at most ``timeout`` s for the first: (vehicle id,
+        arrival time as in :meth:`MavlinkUdp.receive_stamped`, message), each endpoint's in order.
+
+        Each pass reads one datagram of every endpoint the poll reports and polls again without
+        waiting, so reading ends on an empty poll rather than on a failed read per endpoint. After
+        ``passes`` passes it returns; what is left is reported by the next poll.
+        """
+        out: list[tuple[int, float, Any]] = []
+        ready = self.wait(timeout)
+        for _ in range(passes):
+            if not ready:
+                break
+            for vid, ep in ready:
+                out.extend((vid, arrival, msg) for arrival, msg in ep.receive_stamped(limit=1))
+            ready = self.wait(0.0)
+        return out
 
     def close(self) -> None:
         self._epoll.close()

@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from swarm.mavlink_udp import MavlinkUdp
+from swarm.mavlink_udp import EndpointPoller, MavlinkUdp
 
 
 @pytest.mark.timeout(30)
@@ -39,3 +39,33 @@ def test_messages_carry_their_arrival_time_however_late_they_are_read():
     finally:
         vehicle.close()
         gcs.close()
+
+
+@pytest.mark.timeout(30)
+def test_poller_reads_every_waiting_datagram_in_order_and_stops_after_its_passes():
+    vehicles = {i: MavlinkUdp(i, 1, bind=("127.0.0.1", 0)) for i in (1, 2)}
+    gcs = {i: MavlinkUdp(255, 190, peer=("127.0.0.1", v.port)) for i, v in vehicles.items()}
+    poller = EndpointPoller(vehicles)
+    try:
+        def setpoints(vid: int, stamps: range) -> None:
+            for ms in stamps:
+                gcs[vid].send(gcs[vid].mav.set_position_target_local_ned_encode(ms, vid, 1, 1, 3527, 0, 0, 0, 1.0, 0, 0,
+                                                                                 0, 0, 0, 0, 0))
+
+        setpoints(1, range(0, 60, 20))
+        setpoints(2, range(0, 40, 20))
+        time.sleep(0.1)
+        got = poller.receive(1.0)
+        assert [(vid, msg.time_boot_ms) for vid, _, msg in got if vid == 1] == [(1, 0), (1, 20), (1, 40)]
+        assert [(vid, msg.time_boot_ms) for vid, _, msg in got if vid == 2] == [(2, 0), (2, 20)]
+        assert poller.receive(0.05) == []  # nothing left, and no wait beyond the timeout
+        setpoints(1, range(0, 100, 20))
+        time.sleep(0.1)
+        first = poller.receive(1.0, passes=2)
+        rest = poller.receive(1.0)
+        assert [msg.time_boot_ms for _, _, msg in first] == [0, 20]
+        assert [msg.time_boot_ms for _, _, msg in rest] == [40, 60, 80]
+    finally:
+        poller.close()
+        for ep in [*vehicles.values(), *gcs.values()]:
+            ep.close()

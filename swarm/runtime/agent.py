@@ -39,6 +39,7 @@ from swarm.control.agent_controller import AgentController, NeighbourData
 from swarm.control.qp_filter import FilterStatus
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
+from swarm.runtime.scheduling import use_batch_scheduling
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import Scenario, load_scenario
 from swarm.sim.timeseries import STATUS_CODES
@@ -301,6 +302,7 @@ class AgentNode:
 
 def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
+    use_batch_scheduling()
     use_compact_runtime()
     with zenoh.open(config_from_args(args)) as session:
         node = AgentNode(session, args.swarm, scenario, args.id, args.clock)
