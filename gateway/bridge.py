@@ -109,7 +109,7 @@ class Gateway:
             a = self.index[tel.id]
             gap = positions - positions[a]
             with np.errstate(invalid="ignore"):
-                near = np.einsum("ij,ij->i", gap, gap) <= self.reach**2
+                near = (gap * gap).sum(axis=1) <= self.reach**2
             near[a] = False
             tel.others = SensedAgents(self.id_array[near], positions[near], velocities[near])
         self.telemetry_pubs[tel.id].put(encode_telemetry(tel))

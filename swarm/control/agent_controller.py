@@ -285,7 +285,7 @@ class AgentController:
             return None, None
         if len(mats) == 1:
             return (mats[0], vecs[0]), classes
-        return (np.vstack(mats), np.concatenate(vecs)), classes
+        return (np.concatenate(mats), np.concatenate(vecs)), classes
 
     def _pair_rows(self, z: np.ndarray, sensed: SensedAgents, free: np.ndarray, motion_map: np.ndarray,
                    scale: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -293,7 +293,7 @@ class AgentController:
         pairs = self.settings.pairs
         assert pairs is not None
         diff = z - sensed.x
-        squared = np.einsum("ki,ki->k", diff, diff)
+        squared = (diff * diff).sum(axis=1)
         near = squared <= pairs.sensing_radius**2
         if not near.any():
             return None
@@ -301,7 +301,7 @@ class AgentController:
         grad = 2.0 * diff[near]
         carried = 0.0
         if pairs.use_velocity:
-            carried = np.einsum("ki,ki->k", grad, sensed.v[near]) * scale
+            carried = (grad * sensed.v[near]).sum(axis=1) * scale
         return barrier_rows(h, grad, free, motion_map, pairs.responsibility * pairs.alpha * scale, carried)
 
     def _backstop(self, u: np.ndarray, b_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

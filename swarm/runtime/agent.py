@@ -51,6 +51,7 @@ STARTUP_TIMEOUT = 180.0
 END_GRACE = 1.0
 FUTURE_TICKS = 2
 CHANNEL_CAPACITY = 256
+PRUNE_EVERY = 25  # ticks between clean-ups of old neighbour states and telemetry
 
 
 def lockstep_problems(s: Scenario) -> list[str]:
@@ -91,9 +92,11 @@ class AgentNode:
         self.age_limit = scenario.network.age_limit
         self.links = asm.link_schedule()
         self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
+        self.newest: dict[int, int] = {j: -1 for j in self.neighbours}  # newest accepted tick of each neighbour
         self.telemetry: dict[int, TelemetryMsg] = {}
         self.latest_tick = -1
-        self.received: Counter[str] = Counter()
+        self.pruned_at = 0
+        self.received: Counter[int] = Counter()
         self.rejected: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()
         self.last_state_payload: bytes | None = None
@@ -157,15 +160,16 @@ class AgentNode:
             self.counts["fault_dropped"] += 1
             return
         known = self.states[sender]
-        self._check_tick(msg.k, max(known, default=-1))
+        self._check_tick(msg.k, self.newest[sender])
         if msg.k in known:
             raise Rejected("duplicate")
         known[msg.k] = (time.monotonic(), msg)
-        self.received[str(sender)] += 1
+        self.newest[sender] = msg.k
+        self.received[sender] += 1
 
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
         msg = decode_telemetry(payload, sender, self.n, self.vehicles)
-        if msg.k < max(self.telemetry, default=-1):
+        if msg.k < self.latest_tick:
             raise Rejected("stale")
         self.telemetry[msg.k] = msg
         self.latest_tick = max(self.latest_tick, msg.k)
@@ -196,9 +200,13 @@ class AgentNode:
         self.counts["ticks"] += 1
 
     def _prune(self, k: int) -> None:
-        """Forget old ticks, but keep each neighbour's newest state (a dropped link reuses it)."""
-        for known in self.states.values():
-            newest = max(known, default=-1)
+        """Every ``PRUNE_EVERY`` ticks forget old ticks, but keep each neighbour's newest state (a
+        dropped link reuses it)."""
+        if k - self.pruned_at < PRUNE_EVERY:
+            return
+        self.pruned_at = k
+        for j, known in self.states.items():
+            newest = self.newest[j]
             for old in [kk for kk in known if kk < k - 2 and kk != newest]:
                 del known[old]
         for old in [kk for kk in self.telemetry if kk < k - 2]:
@@ -250,8 +258,8 @@ class AgentNode:
         """Each neighbour's newest state, unless it was taken in longer than the age limit ago."""
         now, view = time.monotonic(), {}
         for j in self.neighbours:
-            if self.states[j]:
-                taken, msg = self.states[j][max(self.states[j])]
+            if self.newest[j] >= 0:
+                taken, msg = self.states[j][self.newest[j]]
                 if self.age_limit is None or now - taken <= self.age_limit:
                     view[j] = NeighbourData(msg.x, msg.z)
                 else:
@@ -287,7 +295,7 @@ class AgentNode:
 
     def stats(self) -> dict[str, Any]:
         c = self.ctrl
-        return {"messages_received": dict(self.received), "messages_rejected": dict(self.rejected),
+        return {"messages_received": {str(j): n for j, n in self.received.items()}, "messages_rejected": dict(self.rejected),
                 "ticks": self.counts["ticks"], "missed_ticks": self.counts["missed_ticks"],
                 "stale_links": self.counts["stale_links"], "fault_dropped": self.counts["fault_dropped"],
                 "telemetry": self.counts["telemetry"],

@@ -37,6 +37,8 @@ class LinkSchedule:
 
     def down(self, a: int, b: int, t: float) -> bool:
         """Whether a scheduled drop blocks edge {a, b} at time t (s)."""
+        if not self.drops:
+            return False
         edge = frozenset((a, b))
         return any(d.edge == edge and d.start <= t + TIME_EPS < d.end for d in self.drops)
 
