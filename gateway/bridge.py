@@ -108,8 +108,7 @@ class Gateway:
         if positions is not None and velocities is not None and self.reach is not None:
             a = self.index[tel.id]
             gap = positions - positions[a]
-            with np.errstate(invalid="ignore"):
-                near = (gap * gap).sum(axis=1) <= self.reach**2
+            near = (gap * gap).sum(axis=1) <= self.reach**2  # False for vehicles not heard from (NaN), silently
             near[a] = False
             tel.others = SensedAgents(self.id_array[near], positions[near], velocities[near])
         self.telemetry_pubs[tel.id].put(encode_telemetry(tel))

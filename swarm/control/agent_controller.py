@@ -230,13 +230,12 @@ class AgentController:
         if rows is not None:
             result = self.filter.solve(delta_star, rows[0], rows[1], classes)
             delta, status = result.delta, result.status
-        if isinstance(s.buffer, EtaBarBuffer):  # the only consumer of z' at the chosen Delta
-            self._last_drift = drift0 - ref.b_theta @ delta
-
         regressor = regressor0.copy()
         regressor[n:2 * n] -= delta
+        if isinstance(s.buffer, EtaBarBuffer):  # the only consumer of z' and ||phi|| at the chosen Delta
+            self._last_drift = drift0 - ref.b_theta @ delta
+            self._last_regressor_norm = math.sqrt(float(regressor @ regressor))
         u, self._last_command = self._backstop(u0 - theta2 @ delta, b_mat)
-        self._last_regressor_norm = math.sqrt(float(regressor @ regressor))
         if s.adaptation:
             self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
             self.projections += projected

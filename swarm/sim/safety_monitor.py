@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.spatial.distance import pdist
 
 from swarm.control.barriers import BarrierField
 
@@ -24,14 +25,11 @@ class SafetyMonitor:
         self.barriers = barriers
         self.min_h = np.full((agents, len(barriers)), np.inf)
         self.min_distance = np.inf
-        self._pairs = np.triu_indices(agents, 1)
 
     def observe(self, x: np.ndarray) -> np.ndarray:
         """Update with positions x (N, n); returns h (N, L) at x."""
         h = self.barriers.value(x)
         np.minimum(self.min_h, h, out=self.min_h)
-        if self._pairs[0].size:
-            gap = x[self._pairs[0]] - x[self._pairs[1]]
-            closest = float(np.einsum("ij,ij->i", gap, gap).min())
-            self.min_distance = min(self.min_distance, math.sqrt(closest))
+        if len(x) > 1:
+            self.min_distance = min(self.min_distance, math.sqrt(float(pdist(x, "sqeuclidean").min())))
         return h
