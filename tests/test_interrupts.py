@@ -8,8 +8,8 @@ import time
 import pytest
 
 CHILD = """
-import sys, time, zenoh
-from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, raise_on_stop_signals
+import signal, sys, time, zenoh
+from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
 try:
     with deadline(1.0):
         pass
@@ -35,6 +35,11 @@ with zenoh.open(zenoh.Config()) as session:
     except WaitTimeout:
         print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
     time.sleep(0.3)  # no block open: a timer still set must not raise
+    with deadline(30.0):  # leaves the timer set for 30 s ...
+        pass
+    ignore_stop_signals()  # ... which the shutdown clears (a SIGALRM after Python's exit kills)
+    print("timer after shutdown", signal.getitimer(signal.ITIMER_REAL)[0], flush=True)
+    raise_on_stop_signals()
     print("blocking", flush=True)
     try:
         try:
@@ -68,4 +73,5 @@ def test_deadline_and_sigterm_end_a_blocking_receive():
     assert 0.3 <= short < 1.0
     assert 0.6 <= moved_on < 1.3
     assert "interrupted by SIGTERM" in " ".join(lines) and "swallowed" not in lines, (lines, err)
+    assert "timer after shutdown 0.0" in " ".join(lines), lines
     assert proc.returncode == 0, err

@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from swarm.runtime.launcher import free_port, run_swarm
+from swarm.runtime.launcher import run_swarm
+from swarm.runtime.ports import free_port
 from swarm.runtime.session import router_config, session_config
 from swarm.scenario import load_scenario, parse_scenario
 

@@ -60,9 +60,14 @@ def raise_on_stop_signals() -> None:
 
 
 def ignore_stop_signals() -> None:
-    """SIGTERM and SIGINT do nothing (while a process shuts down in order)."""
+    """SIGTERM and SIGINT do nothing (while a process shuts down in order), and no deadline timer
+    is left set: Python restores the default handlers when it exits, and a SIGALRM then would kill
+    the process."""
+    global _due, _alarm_at
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _due = _alarm_at = None
+    signal.setitimer(signal.ITIMER_REAL, 0.0)
 
 
 class deadline:  # used like a function: ``with deadline(seconds):``

@@ -27,6 +27,7 @@ from swarm.recording import RECORDED_KINDS, Recorder
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
+from swarm.runtime.ports import free_port, free_ports
 from swarm.runtime.session import session_config
 from swarm.scenario import Scenario
 from swarm.wire import Rejected, decode_telemetry, telemetry_key
@@ -35,26 +36,6 @@ GRACE_S = 5.0
 STALL_S = 60.0
 STARTUP_S = 200.0
 PR_SET_PDEATHSIG = 1
-
-
-def free_ports(kind: int, count: int) -> list[int]:
-    """``count`` distinct ports the kernel considers free on 127.0.0.1 (SOCK_STREAM or SOCK_DGRAM).
-
-    All sockets stay bound until every port is chosen, so the kernel cannot hand one out twice.
-    """
-    socks = [socket.socket(socket.AF_INET, kind) for _ in range(count)]
-    try:
-        for s in socks:
-            s.bind(("127.0.0.1", 0))
-        return [int(s.getsockname()[1]) for s in socks]
-    finally:
-        for s in socks:
-            s.close()
-
-
-def free_port(kind: int) -> int:
-    """One free port on 127.0.0.1."""
-    return free_ports(kind, 1)[0]
 
 
 def _die_with_parent() -> None:
