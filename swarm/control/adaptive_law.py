@@ -54,19 +54,19 @@ class AdaptiveLaw:
         object.__setattr__(self, "_lower", lower)
         object.__setattr__(self, "_upper", upper)
 
-    def rate(self, error: np.ndarray, regressor: np.ndarray) -> np.ndarray:
-        """theta' for tracking error e = x - z (n,) and regressor phi (q,), shape (m, q)."""
+    def rate(self, error: np.ndarray, regressor: np.ndarray, scale: float = 1.0) -> np.ndarray:
+        """theta' for tracking error e = x - z (n,) and regressor phi (q,), shape (m, q), times ``scale``."""
         omega = self.omega_map @ error
         m = omega.size
         scaled = (self._stacked @ omega).reshape(len(self.gains), m)
-        out = -scaled[self._column_block].T * regressor
+        factor = -scale
         if self.normaliser is not None:
-            out /= 1.0 + float(regressor @ regressor) / self.normaliser**2
-        return out
+            factor /= 1.0 + float(regressor @ regressor) / self.normaliser**2
+        return scaled[self._column_block].T * (factor * regressor)  # the scalar on the (q,) vector, not on (m, q)
 
     def step(self, theta: np.ndarray, error: np.ndarray, regressor: np.ndarray, period: float) -> tuple[np.ndarray, bool]:
         """theta after one Euler step of ``period`` seconds, projected; and whether projection acted."""
-        new = theta + period * self.rate(error, regressor)
+        new = theta + self.rate(error, regressor, period)
         if self._lower is None or self._upper is None:
             return new, False
         clipped = np.minimum(np.maximum(new, self._lower), self._upper)

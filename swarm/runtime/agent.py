@@ -106,6 +106,10 @@ class AgentNode:
                            for j in self.neighbours}
         self.telemetry_sub = session.declare_subscriber(telemetry_key(swarm, agent_id),
                                                         zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
+        # (channel, handler, sender) of everything the agent reads, drained in this order each tick
+        self.inputs: list[tuple[Any, Callable[[bytes, int], None], int]] = [
+            (self.telemetry_sub.handler, self._on_telemetry, agent_id),
+            *((self.state_subs[j].handler, self._on_state, j) for j in self.neighbours)]
         self.handles: list[Any] = [*self.state_subs.values(), self.telemetry_sub,
                                    session.declare_queryable(state_key(swarm, agent_id), self._on_query)]
 
@@ -124,27 +128,19 @@ class AgentNode:
         except Exception:  # a handler bug must not stop the agent
             self.rejected["handler_error"] += 1
 
-    def _take(self, sub: zenoh.Subscriber, handler: Callable[[bytes, int], None], sender: int, block: bool) -> bool:
-        """Pass one sample of ``sub`` to ``handler`` (waiting for it if ``block``); False when none was waiting."""
-        sample = sub.handler.recv() if block else sub.handler.try_recv()
-        if sample is None:
-            return False
-        self._accept(handler, bytes(sample.payload), sender)
-        return True
+    def _take_telemetry(self) -> None:
+        """Wait for the next telemetry sample and take it in."""
+        self._accept(self._on_telemetry, bytes(self.telemetry_sub.handler.recv().payload), self.id)
 
-    def _take_telemetry(self, block: bool) -> bool:
-        return self._take(self.telemetry_sub, self._on_telemetry, self.id, block)
-
-    def _take_state(self, j: int, block: bool) -> bool:
-        return self._take(self.state_subs[j], self._on_state, j, block)
+    def _take_state(self, j: int) -> None:
+        """Wait for neighbour j's next state sample and take it in."""
+        self._accept(self._on_state, bytes(self.state_subs[j].handler.recv().payload), j)
 
     def _drain(self) -> None:
-        """Everything that arrived since the last tick, without waiting."""
-        while self._take_telemetry(block=False):
-            pass
-        for j in self.neighbours:
-            while self._take_state(j, block=False):
-                pass
+        """Everything that arrived since the last tick, without waiting: telemetry, then each neighbour."""
+        for channel, handler, sender in self.inputs:
+            while (sample := channel.try_recv()) is not None:
+                self._accept(handler, bytes(sample.payload), sender)
 
     def _check_tick(self, k: int, newest: int) -> None:
         """Reject ticks older than the newest accepted one from the same source, or too far ahead
@@ -236,10 +232,10 @@ class AgentNode:
         try:
             with deadline(limit):
                 while k not in self.telemetry:
-                    self._take_telemetry(block=True)
+                    self._take_telemetry()
                 for j in awaited:
                     while k - 1 not in self.states[j]:
-                        self._take_state(j, block=True)
+                        self._take_state(j)
         except WaitTimeout:
             missing = [f"agent {j}" for j in awaited if k - 1 not in self.states[j]]
             missing += [] if k in self.telemetry else ["own telemetry"]
@@ -277,7 +273,7 @@ class AgentNode:
             try:
                 with deadline(wait):
                     while self.latest_tick <= done:
-                        self._take_telemetry(block=True)
+                        self._take_telemetry()
             except WaitTimeout:
                 if end_at is not None and time.monotonic() >= end_at:
                     return
