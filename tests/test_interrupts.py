@@ -16,24 +16,25 @@ try:
 except RuntimeError:
     print("deadline refused before setup", flush=True)
 raise_on_stop_signals()
+
+
+def timed_wait(sub, seconds):
+    start = time.monotonic()
+    try:
+        with deadline(seconds):
+            sub.handler.recv()
+    except WaitTimeout:
+        print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
+
+
 with zenoh.open(zenoh.Config()) as session:
     sub = session.declare_subscriber("test/never", zenoh.handlers.RingChannel(4))
     with deadline(5.0):  # leaves the timer set for 5 s: the next, shorter block must set it again
         pass
-    start = time.monotonic()
-    try:
-        with deadline(0.3):
-            sub.handler.recv()
-    except WaitTimeout:
-        print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
+    timed_wait(sub, 0.3)
     with deadline(0.1):  # the timer fires after 0.1 s, inside the next block, which runs on to its end
         pass
-    start = time.monotonic()
-    try:
-        with deadline(0.6):
-            sub.handler.recv()
-    except WaitTimeout:
-        print(f"timeout after {time.monotonic() - start:.2f}", flush=True)
+    timed_wait(sub, 0.6)
     time.sleep(0.3)  # no block open: a timer still set must not raise
     with deadline(30.0):  # leaves the timer set for 30 s ...
         pass
