@@ -54,9 +54,9 @@ class ReferenceModel:
         object.__setattr__(self, "b_theta", self.b @ self.theta)
         object.__setattr__(self, "step_map", self.psi @ self.b_theta)
         eye_l = self.feedback * np.eye(n)
-        drift = np.hstack([a_z, self.b_theta, self.b_r, eye_l])
-        object.__setattr__(self, "free_map", np.vstack([drift, self.psi @ np.hstack([np.zeros((n, n)), self.b_theta, self.b_r, eye_l])
-                                                        + np.hstack([self.phi, np.zeros((n, 3 * n))])]))
+        drift = np.hstack([a_z, self.b_theta, self.b_r, eye_l])  # z' at Delta = 0 from [z, coupling, r, x]
+        held = np.hstack([self.phi, self.psi @ self.b_theta, self.psi @ self.b_r, self.psi @ eye_l])  # z_{k+1}
+        object.__setattr__(self, "free_map", np.vstack([drift, held]))
 
     def drift_without_delta(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
         """z' at Delta = 0 (n,): A_m z + B Theta coupling + B_r r + l (x - z); z' = this - B Theta Delta."""
