@@ -61,7 +61,7 @@ def compute_metrics(
     min_distance : float
         Minimum inter-agent distance over the run (m); inf for a single agent.
     qp_solves, qp_infeasible : dict
-        Per-agent counts of PIQP solves and of infeasible QPs.
+        Per-agent counts of QPs solved (by PIQP, or in closed form with one active row) and of infeasible QPs.
     diverged : bool
     reference_equilibrium : ndarray, shape (N, n)
         Equilibrium of the unfiltered reference model (x* for the default law).
