@@ -29,7 +29,7 @@ def test_filtered_delta_satisfies_the_barrier_condition(seed):
         return
     x, r, coupling = z + rng.normal(size=2) * 0.1, rng.normal(size=2), rng.normal(size=2) * 3
     alpha0, upsilon = 15.0, np.full(3, 0.5)
-    drift0 = ref.drift_without_delta(z, x, r, coupling)
+    drift0, _ = ref.free_motion(z, x, r, coupling)
     g_mat, g_vec = barrier_rows(FIELD.value(z), FIELD.gradient(z), drift0, ref.b_theta, alpha0, upsilon)
     res = GcbfFilter(2).solve(rng.normal(size=2) * 4, g_mat, g_vec)
     z_dot = drift0 - ref.b_theta @ res.delta
@@ -45,10 +45,7 @@ def test_held_step_is_the_exact_solution_with_held_input():
     rhs = lambda t, zz: ref.a_m @ zz + ref.b @ u_bar + ref.b_r @ r + ref.feedback * (x - zz)  # noqa: E731
     sol = solve_ivp(rhs, (0, ref.period), z, rtol=1e-12, atol=1e-12)
     assert np.allclose(ref.step(z, x, r, c, d), sol.y[:, -1], atol=1e-9)
-    assert np.allclose(ref.drift_without_delta(z, x, r, c) - ref.b_theta @ d, rhs(0, z))
-    drift0, z_free = ref.free_motion(z, x, r, c)  # the controller's one-product form of both
-    assert np.allclose(drift0 - ref.b_theta @ d, rhs(0, z), atol=1e-12)
-    assert np.allclose(z_free - ref.step_map @ d, sol.y[:, -1], atol=1e-9)
+    assert np.allclose(ref.free_motion(z, x, r, c)[0] - ref.b_theta @ d, rhs(0, z))
 
 
 def test_reference_command_equilibrium_is_the_target():

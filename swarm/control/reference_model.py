@@ -58,12 +58,9 @@ class ReferenceModel:
         held = np.hstack([self.phi, self.psi @ self.b_theta, self.psi @ self.b_r, self.psi @ eye_l])  # z_{k+1}
         object.__setattr__(self, "free_map", np.vstack([drift, held]))
 
-    def drift_without_delta(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
-        """z' at Delta = 0 (n,): A_m z + B Theta coupling + B_r r + l (x - z); z' = this - B Theta Delta."""
-        return self.a_m @ z + self.b_theta @ coupling + self.b_r @ r + self.feedback * (x - z)
-
-    def free_step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> np.ndarray:
-        """z after one held period at Delta = 0 (n,); z_{k+1}(Delta) = this - step_map Delta.
+    def free_motion(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The reference model's motion at Delta = 0, from one product with ``free_map`` (shape
+        (2n, 4n)) of the stacked inputs [z, coupling, r, x].
 
         Parameters
         ----------
@@ -71,19 +68,14 @@ class ReferenceModel:
             Reference state, plant state and reference command (m).
         coupling : ndarray, shape (n,)
             sum_j (z_j - z_i) over the neighbours whose data is in use (m).
-        """
-        return self.phi @ z + self.psi @ (self.b_theta @ coupling + self.b_r @ r + self.feedback * x)
-
-    def free_motion(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`drift_without_delta` and :meth:`free_step` at once (one product with ``free_map``,
-        shape (2n, 4n), of the stacked inputs [z, coupling, r, x]).
 
         Returns
         -------
         drift0 : ndarray, shape (n,)
-            z' at Delta = 0 (m/s).
+            z' = A_m z + B Theta coupling + B_r r + l (x - z) (m/s); at Delta, z' = drift0 - B Theta Delta.
         z_free : ndarray, shape (n,)
-            z after one held period at Delta = 0 (m).
+            z after one held period, Phi z + Psi (B Theta coupling + B_r r + l x) (m); at Delta,
+            z_{k+1} = z_free - step_map Delta.
         """
         both = self.free_map @ np.concatenate((z, coupling, r, x))
         n = z.size
@@ -91,4 +83,4 @@ class ReferenceModel:
 
     def step(self, z: np.ndarray, x: np.ndarray, r: np.ndarray, coupling: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """z after one period with every input held, for reference input Delta (n,) in metres."""
-        return self.free_step(z, x, r, coupling) - self.step_map @ delta
+        return self.free_motion(z, x, r, coupling)[1] - self.step_map @ delta

@@ -168,7 +168,7 @@ class AgentNode:
         if msg.k < self.latest_tick:
             raise Rejected("stale")
         self.telemetry[msg.k] = msg
-        self.latest_tick = max(self.latest_tick, msg.k)
+        self.latest_tick = msg.k  # never lower: older ticks are rejected above
         self.counts["telemetry"] += 1
 
     def _on_query(self, query: zenoh.Query) -> None:

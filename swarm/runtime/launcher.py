@@ -105,13 +105,13 @@ def _wait_for_line(log: Path, text: str, proc: subprocess.Popen, timeout: float)
 
 
 def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, elapsed: float) -> str:
-    xs = {}
+    xs, known = {}, set(asm.ids)
     for i in asm.ids:
         payload = rec.latest.get(telemetry_key(swarm, i))
         if payload is None:
             continue
         try:
-            xs[i] = decode_telemetry(payload, i, scenario.n, set(asm.ids))
+            xs[i] = decode_telemetry(payload, i, scenario.n, known)
         except Rejected:
             continue
     if not xs:
