@@ -30,6 +30,7 @@ from swarm.control.sensed import SensedAgents
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.session import config_from_args, use_compact_runtime
+from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
 from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_command, encode_telemetry, telemetry_key
 
@@ -85,6 +86,7 @@ class Gateway:
             stamp_ms, vid, 1, 1, VELOCITY_ONLY_MASK, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, 0.0, 0.0))
 
     def _on_command(self, sample: zenoh.Sample) -> None:
+        keep_thread_state()  # runs on Zenoh's thread: one Python thread state for all commands
         vid = self.command_ids.get(str(sample.key_expr))
         try:
             if vid is None:
