@@ -73,13 +73,15 @@ class CopterPlant:
         """Positions p, shape (N, n) (m)."""
         return state[:, : self.dim]
 
-    def derivative(self, t: float, state: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """d/dt [p, v, a] for held velocity commands u (N, n), shape (N, 3n)."""
+    def drive(self, u: np.ndarray) -> np.ndarray:
+        """Lambda u, the velocity target of held commands u (N, n) before the bias, shape (N, n) (m/s)."""
+        return (self.lam @ u[..., None])[..., 0]
+
+    def derivative(self, t: float, state: np.ndarray, drive: np.ndarray) -> np.ndarray:
+        """d/dt [p, v, a] for the held commands' ``drive`` (N, n), shape (N, 3n)."""
         n = self.dim
         p, v, a = state[:, :n], state[:, n:2 * n], state[:, 2 * n:]
-        target = (self.lam @ u[..., None])[..., 0]
-        if self.xi.shape[-1]:
-            target += (self.xi @ self.omega(p, t)[..., None])[..., 0]
+        target = drive + (self.xi @ self.omega(p, t)[..., None])[..., 0] if self.xi.shape[-1] else drive
         a_des = _saturate(self.velocity_gain * (target - v), self.accel_limit)
         jerk = _saturate(self.accel_gain * (a_des - a), self.jerk_limit)
         air = self.wind + self.gust_amplitude * math.sin(2.0 * math.pi * t / self.gust_period)

@@ -35,7 +35,7 @@ from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, he
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.scenario import load_scenario
 from swarm.sim.safety_monitor import SafetyMonitor
-from sim_plant.integrator import rk4_step
+from sim_plant.integrator import integrate_held
 from sim_plant.telemetry import measure
 
 HEARTBEAT_PERIOD = 1.0
@@ -67,7 +67,7 @@ class VehicleServer:
         self.x = asm.plant.measured(self.state).copy()
         self.x_prev = self.x.copy()
         self.monitor = SafetyMonitor(asm.barriers, len(self.ids))
-        self.monitor.observe(self.x)
+        self.monitor.observe(self.x[None])
         self.u = np.zeros((len(self.ids), s.m))
         self.t = 0.0
         self.k = 0
@@ -107,9 +107,8 @@ class VehicleServer:
 
     def _integrate_period(self) -> None:
         self.x_prev = self.x.copy()
-        for sub in range(self.substeps):
-            self.state = rk4_step(self.asm.plant, self.t + sub * self.dt, self.state, self.u, self.dt)
-            self.monitor.observe(self.asm.plant.measured(self.state))
+        self.state, path = integrate_held(self.asm.plant, self.t, self.state, self.u, self.dt, self.substeps)
+        self.monitor.observe(path)
         self.x = self.asm.plant.measured(self.state).copy()
         self.k += 1
         self.t = self.k * self.period

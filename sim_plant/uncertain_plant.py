@@ -44,9 +44,13 @@ class UncertainLinearPlant:
         """What telemetry reports: the full state, shape (N, n)."""
         return state
 
-    def derivative(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """x' for states x (N, n) and held inputs u (N, m), shape (N, n) (m/s)."""
-        drive = (self.a @ x[..., None] + self._b_lam @ u[..., None])[..., 0]
+    def drive(self, u: np.ndarray) -> np.ndarray:
+        """B Lambda u for held inputs u (N, m), shape (N, n) (m/s)."""
+        return (self._b_lam @ u[..., None])[..., 0]
+
+    def derivative(self, t: float, x: np.ndarray, drive: np.ndarray) -> np.ndarray:
+        """x' for states x (N, n) and the held input's ``drive`` (N, n), shape (N, n) (m/s)."""
+        rate = (self.a @ x[..., None])[..., 0] + drive
         if self._b_xi.shape[-1]:
-            drive += (self._b_xi @ self.omega(x, t)[..., None])[..., 0]
-        return drive
+            rate += (self._b_xi @ self.omega(x, t)[..., None])[..., 0]
+        return rate

@@ -22,7 +22,7 @@ from swarm.control.qp_filter import FilterStatus
 from swarm.sim.network import LinkCounters
 from swarm.sim.safety_monitor import SafetyMonitor
 from swarm.sim.timeseries import STATUS_CODES, TimeSeries
-from sim_plant.integrator import rk4_step
+from sim_plant.integrator import integrate_held
 from sim_plant.telemetry import measure, setpoint
 
 DIVERGENCE_LIMIT = 1e4
@@ -82,7 +82,7 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
     plant = asm.plant
     state = plant.initial_state(asm.x0)
     x = plant.measured(state).copy()
-    h = monitor.observe(x)
+    h = monitor.observe(x[None])
     x_prev = x.copy()
     u = np.zeros((len(ids), s.m))
     diverged = False
@@ -107,9 +107,8 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
             network.publish(k, t, i, NeighbourData(reported[a], outputs[a].z))
         series.t[k], series.x[k], series.u[k], series.h[k] = t, reported, u, h
         x_prev = x.copy()
-        for sub in range(substeps):
-            state = rk4_step(plant, t + sub * dt, state, u, dt)
-            h = monitor.observe(plant.measured(state))
+        state, path = integrate_held(plant, t, state, u, dt, substeps)
+        h = monitor.observe(path)
         x = plant.measured(state).copy()
         t = (k + 1) * period
         if not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_LIMIT:
