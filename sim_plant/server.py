@@ -109,7 +109,7 @@ class VehicleServer:
         self.x_prev = self.x.copy()
         self.state, path = integrate_held(self.asm.plant, self.t, self.state, self.u, self.dt, self.substeps)
         self.monitor.observe(path)
-        self.x = self.asm.plant.measured(self.state).copy()
+        self.x = path[-1]  # the measured positions at the period's end (path is a fresh array)
         self.k += 1
         self.t = self.k * self.period
 

@@ -109,7 +109,7 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
         x_prev = x.copy()
         state, path = integrate_held(plant, t, state, u, dt, substeps)
         h = monitor.observe(path)
-        x = plant.measured(state).copy()
+        x = path[-1]  # the measured positions at the period's end (path is a fresh array)
         t = (k + 1) * period
         if not np.all(np.isfinite(x)) or np.abs(x).max() > DIVERGENCE_LIMIT:
             diverged = True
