@@ -60,3 +60,19 @@ def test_bench_control_json(tmp_path: Path):
     assert set(fig) == {"control_step_us", "piqp_solve_us", "sim_wall_s", "sim_time_s"}
     assert fig["control_step_us"]["p50"] > 0 and fig["piqp_solve_us"]["p99"] >= fig["piqp_solve_us"]["p50"]
     assert fig["sim_time_s"] == pytest.approx(1.0)
+
+
+@pytest.mark.timeout(200)
+def test_bench_net_json_is_one_line_with_every_figure():
+    proc = swarm("bench", "net", "--json", "--sizes", "4", "--duration", "3", timeout=180)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 1
+    fig = json.loads(lines[0])
+    assert set(fig) == {"chain_latency_ms", "zenoh_rtt_ms", "scale", "machine"}
+    assert set(fig["scale"]) == {"4"}
+    assert set(fig["scale"]["4"]) == {"missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges"}
+    assert fig["chain_latency_ms"]["p99"] >= fig["chain_latency_ms"]["p50"] > 0
+    for probe in fig["machine"].values():
+        assert probe["compute_ms"] > 0 and probe["memory_read_ns"] > 0
+        assert probe["wake_rtt_us"]["p99"] >= probe["wake_rtt_us"]["p50"] > 0

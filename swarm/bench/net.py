@@ -9,6 +9,9 @@ Three figures, all on loopback:
   swarm node is;
 - scaling: N agents (ring plus chords, about 1.5 N edges) at 50 Hz for N in ``sizes``, with the
   share of missed control ticks, CPU and memory per agent process and the state-message rate.
+
+Beside them, the machine's speed before and after (:mod:`swarm.bench.machine`): on a shared VM
+the same code's figures follow it.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from swarm.bench.machine import machine_speed
 from swarm.runtime.launcher import run_swarm
 from swarm.runtime.ports import free_port
 from swarm.runtime.session import router_config, session_config
@@ -377,7 +381,8 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
 
 def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
               workdir: Path | None = None) -> dict[str, Any]:
-    """Every figure: Zenoh round-trip baseline first (idle machine), then one run per size.
+    """Every figure: the machine's speed and the Zenoh round-trip baseline first (idle machine),
+    then one run per size, then the machine's speed again.
 
     Parameters
     ----------
@@ -392,10 +397,12 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
     -------
     dict
         ``{"chain_latency_ms": {"p50", "p99"}, "zenoh_rtt_ms": {"p50", "p99"},
-        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges}}}``;
+        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges}},
+        "machine": {"before": ..., "after": ...}}`` (:func:`swarm.bench.machine.machine_speed`);
         a size whose run failed gets ``{"error": message}`` instead, and the chain latency is
         None when every run failed.
     """
+    before = machine_speed()
     rtt = zenoh_rtt()
     runs: dict[int, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory(prefix="bench-net-") as tmp:
@@ -405,11 +412,13 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
                 runs[n] = scale_run(n, duration, root)
             except RuntimeError as err:
                 runs[n] = {"error": str(err)}
+    after = machine_speed()
     done = [n for n, run in runs.items() if "error" not in run]
     return {
         "chain_latency_ms": runs[min(done)]["chain_latency_ms"] if done else None,
         "zenoh_rtt_ms": rtt,
         "scale": {str(n): run if "error" in run else {k: run[k] for k in SCALE_KEYS} for n, run in runs.items()},
+        "machine": {"before": before, "after": after},
     }
 
 
@@ -429,4 +438,8 @@ def format_report(fig: dict[str, Any]) -> str:
             continue
         lines.append(f"{n:>4s}{row['edges']:7d}{row['msgs_per_s']:10.0f}{row['msgs_per_s'] / row['edges']:13.1f}"
                      f"{row['missed_pct']:10.2f}{row['cpu_pct_per_agent']:13.1f}{row['rss_mb_per_agent']:14.1f}")
+    lines.append("")
+    for when, probe in fig["machine"].items():
+        lines.append(f"machine {when:6s}: compute probe {probe['compute_ms']:.1f} ms, memory read {probe['memory_read_ns']:.1f} ns, "
+                     f"wake-up round trip p50 {probe['wake_rtt_us']['p50']:.0f} us p99 {probe['wake_rtt_us']['p99']:.0f} us")
     return "\n".join(lines)
