@@ -79,10 +79,17 @@ def _sizes(text: str) -> tuple[int, ...]:
     return tuple(int(v) for v in text.split(","))
 
 
+def _at_least_one(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
 def _cmd_bench_net(args: argparse.Namespace) -> int:
     from swarm.bench.net import bench_net, format_report
 
-    fig = bench_net(args.sizes, args.duration)
+    fig = bench_net(args.sizes, args.duration, args.repeat)
     print(json.dumps(fig) if args.json else format_report(fig))
     return 0 if all("error" not in row for row in fig["scale"].values()) else 1
 
@@ -208,6 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--sizes", type=_sizes, default=(4, 16, 32, 64), metavar="N,N,...",
                    help="swarm sizes (default 4,16,32,64)")
     b.add_argument("--duration", type=float, default=10.0, metavar="S", help="flight time of each run (s)")
+    b.add_argument("--repeat", type=_at_least_one, default=3, metavar="R",
+                   help="runs per size; each figure is their median (default 3)")
     b.set_defaults(func=_cmd_bench_net)
     return parser
 

@@ -64,15 +64,26 @@ def test_bench_control_json(tmp_path: Path):
 
 @pytest.mark.timeout(200)
 def test_bench_net_json_is_one_line_with_every_figure():
-    proc = swarm("bench", "net", "--json", "--sizes", "4", "--duration", "3", timeout=180)
+    proc = swarm("bench", "net", "--json", "--sizes", "4", "--duration", "3", "--repeat", "2", timeout=180)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert len(lines) == 1
     fig = json.loads(lines[0])
     assert set(fig) == {"chain_latency_ms", "zenoh_rtt_ms", "scale", "machine"}
     assert set(fig["scale"]) == {"4"}
-    assert set(fig["scale"]["4"]) == {"missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges"}
-    assert fig["chain_latency_ms"]["p99"] >= fig["chain_latency_ms"]["p50"] > 0
+    row = fig["scale"]["4"]
+    assert set(row) == {"missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges", "runs"}
+    assert len(row["runs"]) == 2
+    for key in ("missed_pct", "cpu_pct_per_agent", "msgs_per_s"):  # the median of two runs lies between them
+        assert min(run[key] for run in row["runs"]) <= row[key] <= max(run[key] for run in row["runs"])
+    chain = fig["chain_latency_ms"]
+    assert chain["p99"] >= chain["p50"] > 0 and len(chain["runs"]) == 2
     for probe in fig["machine"].values():
         assert probe["compute_ms"] > 0 and probe["memory_read_ns"] > 0
         assert probe["wake_rtt_us"]["p99"] >= probe["wake_rtt_us"]["p50"] > 0
+
+
+@pytest.mark.timeout(30)
+def test_bench_net_refuses_zero_repeats():
+    proc = swarm("bench", "net", "--repeat", "0", timeout=20)
+    assert proc.returncode == 2 and "--repeat: must be at least 1, not 0" in proc.stderr

@@ -10,7 +10,8 @@ Three figures, all on loopback:
 - scaling: N agents (ring plus chords, about 1.5 N edges) at 50 Hz for N in ``sizes``, with the
   share of missed control ticks, CPU and memory per agent process and the state-message rate.
 
-Beside them, the machine's speed before and after (:mod:`swarm.bench.machine`): on a shared VM
+Each size runs ``repeat`` times and every figure is the median of its runs, each run's own kept
+beside it. Beside them, the machine's speed before and after (:mod:`swarm.bench.machine`): on a shared VM
 the same code's figures follow it.
 """
 
@@ -379,10 +380,37 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
     }
 
 
-def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
+def median_of_runs(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """One size's figures over its repeated runs: the median of each, and every run's own under ``runs``.
+
+    Failed runs (``{"error": ...}``) are listed but left out of the medians; when every run
+    failed, the result is ``{"error": ...}`` with their messages.
+    """
+    ok = [run for run in runs if "error" not in run]
+    if not ok:
+        return {"error": "; ".join(run["error"] for run in runs)}
+    row: dict[str, Any] = {k: float(np.median([run[k] for run in ok])) for k in SCALE_KEYS if k != "edges"}
+    row["edges"] = ok[0]["edges"]
+    row["runs"] = [run if "error" in run else {k: run[k] for k in (*SCALE_KEYS, "chain_latency_ms") if k != "edges"}
+                   for run in runs]
+    return row
+
+
+def median_chain(row: dict[str, Any]) -> dict[str, Any]:
+    """Chain latency of a size: the median over its runs of each run's p50 and p99, and every run's."""
+    chains = [run["chain_latency_ms"] for run in row["runs"] if "error" not in run]
+    return {"p50": float(np.median([c["p50"] for c in chains])), "p99": float(np.median([c["p99"] for c in chains])),
+            "runs": chains}
+
+
+def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0, repeat: int = 3,
               workdir: Path | None = None) -> dict[str, Any]:
     """Every figure: the machine's speed and the Zenoh round-trip baseline first (idle machine),
-    then one run per size, then the machine's speed again.
+    then ``repeat`` rounds of one run per size, then the machine's speed again.
+
+    A shared machine's speed drifts within minutes, so each size runs ``repeat`` times, in rounds
+    (every size once, then again), and each figure is the median over its runs; the runs' own
+    figures are kept beside it.
 
     Parameters
     ----------
@@ -390,34 +418,40 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0,
         Swarm sizes N; the chain latency is the one of the smallest.
     duration : float
         Flight time of each run (s).
+    repeat : int
+        Runs per size (at least 1).
     workdir : Path, optional
         Where the run directories go; default a temporary directory, removed afterwards.
 
     Returns
     -------
     dict
-        ``{"chain_latency_ms": {"p50", "p99"}, "zenoh_rtt_ms": {"p50", "p99"},
-        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges}},
+        ``{"chain_latency_ms": {"p50", "p99", "runs"}, "zenoh_rtt_ms": {"p50", "p99"},
+        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges, runs}},
         "machine": {"before": ..., "after": ...}}`` (:func:`swarm.bench.machine.machine_speed`);
-        a size whose run failed gets ``{"error": message}`` instead, and the chain latency is
-        None when every run failed.
+        a size whose every run failed gets ``{"error": message}`` instead, and the chain latency
+        is None when every size failed.
     """
+    if repeat < 1:
+        raise ValueError("repeat must be at least 1")
     before = machine_speed()
     rtt = zenoh_rtt()
-    runs: dict[int, dict[str, Any]] = {}
+    runs: dict[int, list[dict[str, Any]]] = {n: [] for n in sorted(sizes)}
     with tempfile.TemporaryDirectory(prefix="bench-net-") as tmp:
         root = workdir or Path(tmp)
-        for n in sorted(sizes):
-            try:
-                runs[n] = scale_run(n, duration, root)
-            except RuntimeError as err:
-                runs[n] = {"error": str(err)}
+        for _ in range(repeat):
+            for n, done in runs.items():
+                try:
+                    done.append(scale_run(n, duration, root))
+                except RuntimeError as err:
+                    done.append({"error": str(err)})
     after = machine_speed()
-    done = [n for n, run in runs.items() if "error" not in run]
+    scale = {n: median_of_runs(done) for n, done in runs.items()}
+    ok = [n for n, row in scale.items() if "error" not in row]
     return {
-        "chain_latency_ms": runs[min(done)]["chain_latency_ms"] if done else None,
+        "chain_latency_ms": median_chain(scale[min(ok)]) if ok else None,
         "zenoh_rtt_ms": rtt,
-        "scale": {str(n): run if "error" in run else {k: run[k] for k in SCALE_KEYS} for n, run in runs.items()},
+        "scale": {str(n): row for n, row in scale.items()},
         "machine": {"before": before, "after": after},
     }
 
@@ -438,6 +472,16 @@ def format_report(fig: dict[str, Any]) -> str:
             continue
         lines.append(f"{n:>4s}{row['edges']:7d}{row['msgs_per_s']:10.0f}{row['msgs_per_s'] / row['edges']:13.1f}"
                      f"{row['missed_pct']:10.2f}{row['cpu_pct_per_agent']:13.1f}{row['rss_mb_per_agent']:14.1f}")
+    lines += ["", "each run (the figures above are their medians):"]
+    if chain is not None:
+        lines.append("  chain p99 " + " / ".join(f"{run['p99']:.2f}" for run in chain["runs"]) + " ms")
+    for n, row in fig["scale"].items():
+        if "error" in row:
+            continue
+        each = [run for run in row["runs"] if "error" not in run]
+        failed = len(row["runs"]) - len(each)
+        missed = " / ".join(f"{run['missed_pct']:.2f}" for run in each)
+        lines.append(f"  N = {n}: missed {missed} %" + (f", {failed} failed" if failed else ""))
     lines.append("")
     for when, probe in fig["machine"].items():
         lines.append(f"machine {when:6s}: compute probe {probe['compute_ms']:.1f} ms, memory read {probe['memory_read_ns']:.1f} ns, "
