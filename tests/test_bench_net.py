@@ -23,13 +23,14 @@ def test_zenoh_rtt_and_a_four_agent_run(tmp_path: Path):
     assert fig["msgs_per_s"] > 0 and fig["missed_pct"] >= 0
     assert fig["cpu_pct_per_agent"] > 0 and fig["rss_mb_per_agent"] > 0
     assert fig["chain_latency_ms"]["p99"] >= fig["chain_latency_ms"]["p50"] > 0
+    assert fig["compute_ms"] > 0
     assert (tmp_path / "n4" / "metrics.json").exists()
     assert _children_of(os.getpid()) == []  # echo, router, plant, gateway and agents all gone
 
 
 def _run(missed: float, cpu: float, p99: float) -> dict:
     return {"missed_pct": missed, "cpu_pct_per_agent": cpu, "rss_mb_per_agent": 82.0, "msgs_per_s": 600.0, "edges": 6,
-            "gateway_cpu_pct": 10.0, "chain_latency_ms": {"p50": p99 / 2, "p99": p99}}
+            "gateway_cpu_pct": 10.0, "chain_latency_ms": {"p50": p99 / 2, "p99": p99}, "compute_ms": 10 * cpu}
 
 
 @pytest.mark.timeout(10)
@@ -49,6 +50,6 @@ def test_report_shows_medians_each_run_and_the_machine():
     fig = {"chain_latency_ms": median_chain(row), "zenoh_rtt_ms": {"p50": 0.2, "p99": 0.4}, "scale": {"4": row},
            "machine": {"before": probe, "after": {**probe, "compute_ms": 52.25}}}
     report = format_report(fig)
-    assert "chain p99 4.00 / 6.00 ms" in report and "N = 4: missed 0.10 / 2.00 %, 1 failed" in report
+    assert "chain p99 4.00 / 6.00 ms" in report and "N = 4: missed 0.10 / 2.00 %, compute probe during the run 30 / 50 ms, 1 failed" in report
     assert "machine before: compute probe 41.5 ms, memory read 19.2 ns" in report
     assert "machine after : compute probe 52.2 ms" in report and "p99 90 us" in report

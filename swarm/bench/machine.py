@@ -3,7 +3,8 @@
 A shared VM's speed drifts: on the 2-core reference host the same agents' code cost 3.0 % of a
 core per agent in one run and 5.5 % in another. ``swarm bench net`` therefore times these probes
 before and after its runs, so that two sets of figures can be told apart as a change of the code
-or a change of the machine:
+or a change of the machine, and times the compute probe once a second during each run
+(:func:`compute_cpu_ms`, on the CPU clock):
 
 - compute: a fixed Python loop of small numpy operations on 2-vectors (the kind of work a control
   step does), the median of a few repeats;
@@ -24,6 +25,7 @@ import numpy as np
 
 COMPUTE_ITERATIONS = 20_000
 COMPUTE_REPEATS = 5
+IN_RUN_ITERATIONS = 2_000  # the compute probe taken during a run: ~4 ms of CPU once a second
 MEMORY_BYTES = 512 * 2**20  # beyond the 480 MiB L3 the host reports
 MEMORY_READS = 2_000_000
 MEMORY_REPEATS = 3
@@ -53,6 +55,20 @@ def compute_ms(iterations: int = COMPUTE_ITERATIONS, repeats: int = COMPUTE_REPE
         _compute_workload(iterations)
         times.append(time.perf_counter() - t0)
     return float(np.median(times) * 1e3)
+
+
+def compute_cpu_ms(iterations: int = IN_RUN_ITERATIONS) -> float:
+    """The compute probe on this thread's CPU clock: ms of CPU per ``COMPUTE_ITERATIONS`` steps,
+    from a run of ``iterations``.
+
+    Time the thread waits for a core does not count, so on a loaded machine - during a benchmark
+    run - it still tells the speed of the cores it gets (the host's share of them, the caches the
+    other processes leave) rather than how busy they are; on an idle machine it reads as
+    :func:`compute_ms` does.
+    """
+    t0 = time.thread_time()
+    _compute_workload(iterations)
+    return (time.thread_time() - t0) * 1e3 * COMPUTE_ITERATIONS / iterations
 
 
 def memory_read_ns(size_bytes: int = MEMORY_BYTES, reads: int = MEMORY_READS, repeats: int = MEMORY_REPEATS) -> float:

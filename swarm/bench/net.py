@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from swarm.bench.machine import machine_speed
+from swarm.bench.machine import compute_cpu_ms, machine_speed
 from swarm.runtime.launcher import run_swarm
 from swarm.runtime.ports import free_port
 from swarm.runtime.session import router_config, session_config
@@ -55,6 +55,7 @@ RATE_HZ = 50.0
 STEADY_MARGIN_S = 1.0
 INTERRUPTED = 130
 SCALE_KEYS = ("missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges")
+RUN_KEYS = ("chain_latency_ms", "compute_ms")  # listed for each run, not as medians
 
 
 def _percentiles_ms(samples_s: list[float]) -> dict[str, float]:
@@ -275,11 +276,13 @@ def _rss_kb(pid: int) -> int:
 
 
 @dataclass
-class ProcessSampler:
-    """``every_second`` callback of :func:`run_swarm`: CPU time and peak memory of every child process."""
+class RunSampler:
+    """``every_second`` callback of :func:`run_swarm`: CPU time and peak memory of every child
+    process, and the machine's compute probe on the CPU clock (:func:`compute_cpu_ms`)."""
 
     cpu: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
     rss_kb: dict[str, int] = field(default_factory=dict)
+    compute: list[tuple[float, float]] = field(default_factory=list)
 
     def __call__(self, pids: dict[str, int]) -> None:
         now = time.monotonic()
@@ -290,6 +293,7 @@ class ProcessSampler:
                 continue
             self.cpu.setdefault(name, []).append((now, cpu))
             self.rss_kb[name] = max(self.rss_kb.get(name, 0), rss)
+        self.compute.append((now, compute_cpu_ms()))
 
     def cpu_pct(self, prefix: str, window_s: float) -> float:
         """Mean CPU use (% of one core) of the children named ``prefix...`` over the last ``window_s`` seconds.
@@ -308,6 +312,11 @@ class ProcessSampler:
         if not shares:
             raise RuntimeError(f"fewer than two CPU samples of {prefix!r}: the run was too short to measure")
         return float(np.mean(shares))
+
+    def compute_ms(self, window_s: float) -> float:
+        """Median of the compute probe (ms of CPU, :func:`compute_cpu_ms`) over the last ``window_s`` seconds."""
+        end_t = self.compute[-1][0]
+        return float(np.median([ms for t, ms in self.compute if t >= end_t - window_s]))
 
     def rss_mb(self, prefix: str) -> float:
         """Mean over the children named ``prefix...`` of each one's peak resident memory (MB)."""
@@ -341,7 +350,8 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         ``missed_pct`` (% of control ticks missed), ``cpu_pct_per_agent`` (% of one core),
         ``rss_mb_per_agent`` (peak, MB), ``msgs_per_s`` (state messages received by all agents
         per second), ``edges``, ``gateway_cpu_pct`` (% of one core), ``chain_latency_ms``
-        (``{"p50", "p99"}``, ms).
+        (``{"p50", "p99"}``, ms), ``compute_ms`` (the machine's compute probe during the flight,
+        median, ms of CPU).
 
     Raises
     ------
@@ -357,7 +367,7 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
     doc = scale_scenario(n_agents, duration)
     path = run_dir / "scenario.toml"
     path.write_text(to_toml(doc))
-    sampler = ProcessSampler()
+    sampler = RunSampler()
     status = run_swarm(load_scenario(path), path, [], run_dir, "wallclock", quiet=True, every_second=sampler, record=False)
     if status == INTERRUPTED:
         raise KeyboardInterrupt
@@ -377,6 +387,7 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         "msgs_per_s": received / plant["final_t"],
         "edges": len(doc["graph"]["edges"]),
         "chain_latency_ms": _percentiles_ms([v / 1e3 for v in plant["chain_latency_ms"]]),
+        "compute_ms": sampler.compute_ms(window),
     }
 
 
@@ -391,7 +402,7 @@ def median_of_runs(runs: list[dict[str, Any]]) -> dict[str, Any]:
         return {"error": "; ".join(run["error"] for run in runs)}
     row: dict[str, Any] = {k: float(np.median([run[k] for run in ok])) for k in SCALE_KEYS if k != "edges"}
     row["edges"] = ok[0]["edges"]
-    row["runs"] = [run if "error" in run else {k: run[k] for k in (*SCALE_KEYS, "chain_latency_ms") if k != "edges"}
+    row["runs"] = [run if "error" in run else {k: run[k] for k in (*SCALE_KEYS, *RUN_KEYS) if k != "edges"}
                    for run in runs]
     return row
 
@@ -428,6 +439,7 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0, 
     dict
         ``{"chain_latency_ms": {"p50", "p99", "runs"}, "zenoh_rtt_ms": {"p50", "p99"},
         "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges, runs}},
+        each run in ``runs`` with its own figures, chain latency and compute probe (:func:`scale_run`),
         "machine": {"before": ..., "after": ...}}`` (:func:`swarm.bench.machine.machine_speed`);
         a size whose every run failed gets ``{"error": message}`` instead, and the chain latency
         is None when every size failed.
@@ -481,7 +493,9 @@ def format_report(fig: dict[str, Any]) -> str:
         each = [run for run in row["runs"] if "error" not in run]
         failed = len(row["runs"]) - len(each)
         missed = " / ".join(f"{run['missed_pct']:.2f}" for run in each)
-        lines.append(f"  N = {n}: missed {missed} %" + (f", {failed} failed" if failed else ""))
+        probe = " / ".join(f"{run['compute_ms']:.0f}" for run in each)
+        lines.append(f"  N = {n}: missed {missed} %, compute probe during the run {probe} ms"
+                     + (f", {failed} failed" if failed else ""))
     lines.append("")
     for when, probe in fig["machine"].items():
         lines.append(f"machine {when:6s}: compute probe {probe['compute_ms']:.1f} ms, memory read {probe['memory_read_ns']:.1f} ns, "
