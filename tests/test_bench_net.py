@@ -24,19 +24,22 @@ def test_zenoh_rtt_and_a_four_agent_run(tmp_path: Path):
     assert fig["cpu_pct_per_agent"] > 0 and fig["rss_mb_per_agent"] > 0
     assert fig["chain_latency_ms"]["p99"] >= fig["chain_latency_ms"]["p50"] > 0
     assert fig["compute_ms"] > 0
+    assert fig["min_distance_m"] > fig["safety_radius_m"]  # 4 agents, light load: the barrier holds
     assert (tmp_path / "n4" / "metrics.json").exists()
     assert _children_of(os.getpid()) == []  # echo, router, plant, gateway and agents all gone
 
 
 def _run(missed: float, cpu: float, p99: float) -> dict:
     return {"missed_pct": missed, "cpu_pct_per_agent": cpu, "rss_mb_per_agent": 82.0, "msgs_per_s": 600.0, "edges": 6,
-            "gateway_cpu_pct": 10.0, "chain_latency_ms": {"p50": p99 / 2, "p99": p99}, "compute_ms": 10 * cpu}
+            "gateway_cpu_pct": 10.0, "chain_latency_ms": {"p50": p99 / 2, "p99": p99}, "compute_ms": 10 * cpu,
+            "min_distance_m": p99 / 10, "safety_radius_m": 0.5}
 
 
 @pytest.mark.timeout(10)
 def test_figures_are_medians_over_the_runs_that_completed():
     row = median_of_runs([_run(0.1, 3.0, 4.0), {"error": "N = 4: agent 2 died"}, _run(2.0, 5.0, 6.0), _run(0.3, 4.0, 3.0)])
     assert row["missed_pct"] == pytest.approx(0.3) and row["cpu_pct_per_agent"] == pytest.approx(4.0)
+    assert row["unsafe_runs"] == 2 and row["safety_radius_m"] == 0.5  # closest pairs 0.4 and 0.3 m of 0.4, 0.6, 0.3
     assert row["edges"] == 6 and len(row["runs"]) == 4 and row["runs"][1] == {"error": "N = 4: agent 2 died"}
     chain = median_chain(row)
     assert chain["p99"] == pytest.approx(4.0) and chain["p50"] == pytest.approx(2.0) and len(chain["runs"]) == 3
@@ -50,6 +53,7 @@ def test_report_shows_medians_each_run_and_the_machine():
     fig = {"chain_latency_ms": median_chain(row), "zenoh_rtt_ms": {"p50": 0.2, "p99": 0.4}, "scale": {"4": row},
            "machine": {"before": probe, "after": {**probe, "compute_ms": 52.25}}}
     report = format_report(fig)
-    assert "chain p99 4.00 / 6.00 ms" in report and "N = 4: missed 0.10 / 2.00 %, compute probe during the run 30 / 50 ms, 1 failed" in report
+    assert "chain p99 4.00 / 6.00 ms" in report and ("N = 4: missed 0.10 / 2.00 %, compute probe during the run 30 / 50 ms, closest pair 0.40 / 0.60 m"
+            " (safety radius 0.50 m, 1 unsafe), 1 failed") in report
     assert "machine before: compute probe 41.5 ms, memory read 19.2 ns" in report
     assert "machine after : compute probe 52.2 ms" in report and "p99 90 us" in report

@@ -72,8 +72,9 @@ def test_bench_net_json_is_one_line_with_every_figure():
     assert set(fig) == {"chain_latency_ms", "zenoh_rtt_ms", "scale", "machine"}
     assert set(fig["scale"]) == {"4"}
     row = fig["scale"]["4"]
-    assert set(row) == {"missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges", "runs"}
-    assert len(row["runs"]) == 2
+    assert set(row) == {"missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges", "runs",
+                        "safety_radius_m", "unsafe_runs"}
+    assert len(row["runs"]) == 2 and row["unsafe_runs"] == 0
     for key in ("missed_pct", "cpu_pct_per_agent", "msgs_per_s"):  # the median of two runs lies between them
         assert min(run[key] for run in row["runs"]) <= row[key] <= max(run[key] for run in row["runs"])
     chain = fig["chain_latency_ms"]

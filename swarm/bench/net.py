@@ -55,7 +55,7 @@ RATE_HZ = 50.0
 STEADY_MARGIN_S = 1.0
 INTERRUPTED = 130
 SCALE_KEYS = ("missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges")
-RUN_KEYS = ("chain_latency_ms", "compute_ms")  # listed for each run, not as medians
+RUN_KEYS = ("chain_latency_ms", "compute_ms", "min_distance_m")  # listed for each run, not as medians
 
 
 def _percentiles_ms(samples_s: list[float]) -> dict[str, float]:
@@ -351,7 +351,8 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         ``rss_mb_per_agent`` (peak, MB), ``msgs_per_s`` (state messages received by all agents
         per second), ``edges``, ``gateway_cpu_pct`` (% of one core), ``chain_latency_ms``
         (``{"p50", "p99"}``, ms), ``compute_ms`` (the machine's compute probe during the flight,
-        median, ms of CPU).
+        median, ms of CPU), ``min_distance_m`` (the closest two vehicles came, by the plant's own
+        monitor, m) and ``safety_radius_m``.
 
     Raises
     ------
@@ -388,6 +389,8 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         "edges": len(doc["graph"]["edges"]),
         "chain_latency_ms": _percentiles_ms([v / 1e3 for v in plant["chain_latency_ms"]]),
         "compute_ms": sampler.compute_ms(window),
+        "min_distance_m": plant["min_distance"],
+        "safety_radius_m": doc["interagent"]["safety_radius"],
     }
 
 
@@ -402,6 +405,8 @@ def median_of_runs(runs: list[dict[str, Any]]) -> dict[str, Any]:
         return {"error": "; ".join(run["error"] for run in runs)}
     row: dict[str, Any] = {k: float(np.median([run[k] for run in ok])) for k in SCALE_KEYS if k != "edges"}
     row["edges"] = ok[0]["edges"]
+    row["safety_radius_m"] = ok[0]["safety_radius_m"]
+    row["unsafe_runs"] = sum(run["min_distance_m"] < run["safety_radius_m"] for run in ok)
     row["runs"] = [run if "error" in run else {k: run[k] for k in (*SCALE_KEYS, *RUN_KEYS) if k != "edges"}
                    for run in runs]
     return row
@@ -438,10 +443,11 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0, 
     -------
     dict
         ``{"chain_latency_ms": {"p50", "p99", "runs"}, "zenoh_rtt_ms": {"p50", "p99"},
-        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges, runs}},
-        each run in ``runs`` with its own figures, chain latency and compute probe (:func:`scale_run`),
-        "machine": {"before": ..., "after": ...}}`` (:func:`swarm.bench.machine.machine_speed`);
-        a size whose every run failed gets ``{"error": message}`` instead, and the chain latency
+        "scale": {"<N>": {missed_pct, cpu_pct_per_agent, rss_mb_per_agent, msgs_per_s, edges,
+        safety_radius_m, unsafe_runs, runs}}, "machine": {"before": ..., "after": ...}}``
+        (:func:`swarm.bench.machine.machine_speed`); each run in ``runs`` has its own figures,
+        chain latency, compute probe and closest pair (:func:`scale_run`); ``unsafe_runs`` counts
+        the runs whose closest pair came nearer than the safety radius. A size whose every run failed gets ``{"error": message}`` instead, and the chain latency
         is None when every size failed.
     """
     if repeat < 1:
@@ -494,7 +500,9 @@ def format_report(fig: dict[str, Any]) -> str:
         failed = len(row["runs"]) - len(each)
         missed = " / ".join(f"{run['missed_pct']:.2f}" for run in each)
         probe = " / ".join(f"{run['compute_ms']:.0f}" for run in each)
-        lines.append(f"  N = {n}: missed {missed} %, compute probe during the run {probe} ms"
+        closest = " / ".join(f"{run['min_distance_m']:.2f}" for run in each)
+        lines.append(f"  N = {n}: missed {missed} %, compute probe during the run {probe} ms, closest pair {closest} m"
+                     f" (safety radius {row['safety_radius_m']:.2f} m, {row['unsafe_runs']} unsafe)"
                      + (f", {failed} failed" if failed else ""))
     lines.append("")
     for when, probe in fig["machine"].items():
