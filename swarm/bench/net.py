@@ -36,6 +36,7 @@ import zenoh
 
 from swarm.bench.machine import compute_cpu_ms, machine_speed
 from swarm.runtime.launcher import run_swarm
+from swarm.runtime.overload import missed_pct
 from swarm.runtime.ports import free_port
 from swarm.runtime.session import router_config, session_config
 from swarm.scenario import load_scenario, parse_scenario
@@ -376,12 +377,10 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         raise RuntimeError(f"N = {n_agents}: the run exited with status {status}: {_failure(run_dir)}")
     metrics = json.loads((run_dir / "metrics.json").read_text())
     plant = json.loads((run_dir / "plant.json").read_text())
-    missed = sum(metrics["missed_ticks"].values())
-    ticks = sum(metrics["ticks"].values())
     received = sum(sum(by_source.values()) for by_source in metrics["messages_received"].values())
     window = plant["final_t"] - STEADY_MARGIN_S
     return {
-        "missed_pct": 100.0 * missed / max(ticks + missed, 1),
+        "missed_pct": missed_pct(metrics),
         "cpu_pct_per_agent": sampler.cpu_pct("agent ", window),
         "rss_mb_per_agent": sampler.rss_mb("agent "),
         "gateway_cpu_pct": sampler.cpu_pct("gateway", window),

@@ -27,6 +27,7 @@ from swarm.recording import RECORDED_KINDS, Recorder
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
+from swarm.runtime.overload import overload_warning
 from swarm.runtime.ports import free_port, free_ports
 from swarm.runtime.session import session_config
 from swarm.scenario import Scenario
@@ -183,14 +184,16 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         launch.stop_all()
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    if status == 0 and not record:
-        write_counters(run_dir)
-    elif status == 0:
-        metrics = write_report(run_dir)
-        if not quiet:
-            keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
-            print(json.dumps({k: metrics[k] for k in keys}, indent=2))
-            print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
+    if status != 0:
+        return status
+    metrics = write_report(run_dir) if record else write_counters(run_dir)
+    if record and not quiet:
+        keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
+        print(json.dumps({k: metrics[k] for k in keys}, indent=2))
+        print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
+    warning = overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period)
+    if warning is not None:
+        print(warning, file=sys.stderr, flush=True)
     return status
 
 

@@ -1,0 +1,34 @@
+"""Whether a wall-clock run kept its control rate, and the warning ``swarm run`` prints when not.
+
+A wall-clock agent that is still busy when its vehicle's next report comes skips that tick
+(``missed_ticks``). A few skips are the machine's hiccups; many mean the host does not have the
+CPU for this many agents at this rate, and then the commands reach the vehicles late and held for
+several periods - outside what the safety filter's margins and the adaptive law assume (one
+control period per command). On the 2-core reference host, 64 agents at 50 Hz miss about half
+their ticks and vehicles collide, while ``swarm sim`` of the same scenario keeps them 2.7 m apart.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+MISSED_WARNING_PCT = 1.0
+
+
+def missed_pct(counters: Mapping[str, Any]) -> float:
+    """Missed ticks as % of all ticks (stepped and missed) over every agent of a run's counters
+    (``ticks`` and ``missed_ticks``, each {agent: count})."""
+    missed = sum(counters["missed_ticks"].values())
+    return 100.0 * missed / max(sum(counters["ticks"].values()) + missed, 1)
+
+
+def overload_warning(counters: Mapping[str, Any], agents: int, rate_hz: float) -> str | None:
+    """The warning for a run whose agents missed more than ``MISSED_WARNING_PCT`` % of their ticks, else None."""
+    pct = missed_pct(counters)
+    if pct <= MISSED_WARNING_PCT:
+        return None
+    return (f"warning: the agents missed {pct:.1f} % of their control ticks - this host did not run {agents} agents "
+            f"at {rate_hz:g} Hz in real time, so commands reached the vehicles late and were held for several periods, "
+            "which the safety filter and the adaptive law do not allow for; run fewer agents per host or a lower "
+            "control rate (simulation.control_rate)")
