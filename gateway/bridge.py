@@ -8,7 +8,11 @@ One MAVLink link per vehicle. For each vehicle i the gateway
   neighbours' state); in lockstep it then waits until every vehicle has reported the tick;
 - turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick;
 - in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
-  zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T).
+  zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T);
+- in wall-clock mode forwards only the newest of the reports waiting from a vehicle (the older
+  ones are counted as ``telemetry_superseded``): when the gateway falls behind - a stall, an
+  overloaded host - it catches up at once instead of sending every late report in turn (at 64
+  agents on two cores, reports had queued in its sockets for 0.2-0.6 s).
 
 Malformed or mis-addressed commands are counted by reason and dropped.
 """
@@ -21,6 +25,7 @@ import sys
 import threading
 import time
 from collections import Counter, defaultdict
+from typing import Any
 
 import numpy as np
 import zenoh
@@ -36,6 +41,17 @@ from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_co
 
 HEARTBEAT_PERIOD = 1.0
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
+DRAIN_PASSES = 64  # wall clock: datagrams read per vehicle in one go, so that a backlog is read at once
+
+
+def newest_reports(reports: list[tuple[int, Any]]) -> tuple[list[tuple[int, Any]], int]:
+    """Each vehicle's newest LOCAL_POSITION_NED of ``reports`` ((vehicle id, message) in arrival
+    order), in the order the vehicles first appear, and how many older ones they supersede."""
+    newest: dict[int, Any] = {}
+    for vid, msg in reports:
+        if vid not in newest or msg.time_boot_ms >= newest[vid].time_boot_ms:
+            newest[vid] = msg
+    return list(newest.items()), len(reports) - len(newest)
 
 
 class Gateway:
@@ -164,6 +180,10 @@ class Gateway:
             if missing:
                 time.sleep(0.05)
 
+    @staticmethod
+    def _reports(received: list[tuple[int, float, Any]]) -> list[tuple[int, Any]]:
+        return [(vid, msg) for vid, _, msg in received if msg.get_type() == "LOCAL_POSITION_NED"]
+
     def run(self) -> None:
         last_hb = -HEARTBEAT_PERIOD
         poller = EndpointPoller(self.links)
@@ -174,9 +194,13 @@ class Gateway:
                     last_hb = now
                     for vid in self.ids:
                         self._send(vid, lambda link: heartbeat_message(link.mav, vehicle=False))
-                for vid, _, msg in poller.receive(0.01):
-                    if msg.get_type() == "LOCAL_POSITION_NED":
-                        self._on_telemetry(vid, msg)
+                if self.clock == "lockstep":  # the plant waits for every tick: nothing queues, every report counts
+                    reports = self._reports(poller.receive(0.01))
+                else:
+                    reports, superseded = newest_reports(self._reports(poller.receive(0.01, passes=DRAIN_PASSES)))
+                    self.counts["telemetry_superseded"] += superseded
+                for vid, msg in reports:
+                    self._on_telemetry(vid, msg)
                 if self.clock == "wallclock":
                     self._watchdog()
         finally:
