@@ -5,7 +5,8 @@ A wall-clock agent that is still busy when its vehicle's next report comes skips
 CPU for this many agents at this rate, and then the commands reach the vehicles late and held for
 several periods - outside what the safety filter's margins and the adaptive law assume (one
 control period per command). On the 2-core reference host, 64 agents at 50 Hz miss about half
-their ticks and vehicles collide, while ``swarm sim`` of the same scenario keeps them 2.7 m apart.
+their ticks and their vehicles came within 0.6 m of each other (safety radius 0.5 m), and within
+0.3 m at 25 Hz, while ``swarm sim`` of the same scenario keeps them 2.7 m apart.
 """
 
 from __future__ import annotations
