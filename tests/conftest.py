@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
+import zenoh
 from hypothesis import settings
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,3 +31,12 @@ def run_metrics(name: str, paper: bool = False, overrides: tuple[str, ...] = ())
     scenario = load_scenario(SCENARIOS / f"{name}.toml", list(overrides))
     asm = assemble(scenario.as_paper_law() if paper else scenario)
     return metrics_of(asm, simulate(asm))
+
+
+def lone_session() -> zenoh.Session:
+    """A Zenoh peer session that reaches nobody: loopback listener on a free port, no scouting."""
+    cfg = zenoh.Config()
+    cfg.insert_json5("mode", '"peer"')
+    cfg.insert_json5("scouting/multicast/enabled", "false")
+    cfg.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
+    return zenoh.open(cfg)

@@ -1,26 +1,16 @@
 """An agent's warm-up before its first tick runs the tick's code on a scratch controller only."""
 
-import json
 
 import numpy as np
 import pytest
-import zenoh
 
 from swarm.assembly import assemble
 from swarm.runtime.agent import AgentNode
 from swarm.scenario import load_scenario
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, lone_session
 
 RING_50HZ = SCENARIOS / "rates" / "ring_50hz.toml"  # inter-agent barrier on: the sensed path is warmed too
-
-
-def _lone_session() -> zenoh.Session:
-    cfg = zenoh.Config()
-    cfg.insert_json5("mode", '"peer"')
-    cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
-    return zenoh.open(cfg)
 
 
 @pytest.mark.timeout(60)
@@ -28,7 +18,7 @@ def test_warm_up_leaves_the_real_controller_as_it_starts():
     scenario = load_scenario(RING_50HZ)
     assert scenario.interagent is not None and scenario.interagent.enabled
     fresh = assemble(scenario).controller(2)
-    with _lone_session() as session:
+    with lone_session() as session:
         node = AgentNode(session, "warm", scenario, 2, "wallclock")
         try:
             node.warm_up(steps=5)

@@ -1,6 +1,5 @@
 """The gateway in wall-clock mode forwards each vehicle's newest report, never a backlog in turn."""
 
-import json
 import threading
 import time
 from types import SimpleNamespace
@@ -13,18 +12,10 @@ from swarm.mavlink_udp import MavlinkUdp, three
 from swarm.scenario import load_scenario
 from swarm.wire import decode_telemetry, telemetry_key
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, lone_session
 
 RING_50HZ = SCENARIOS / "rates" / "ring_50hz.toml"
 BACKLOG = 20
-
-
-def _lone_session() -> zenoh.Session:
-    cfg = zenoh.Config()
-    cfg.insert_json5("mode", '"peer"')
-    cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
-    return zenoh.open(cfg)
 
 
 @pytest.mark.timeout(10)
@@ -44,7 +35,7 @@ def test_a_backlog_of_reports_goes_out_as_the_newest_only():
     scenario = load_scenario(RING_50HZ)
     ids = [a.id for a in scenario.agents]
     vehicles = {i: MavlinkUdp(i, 1, bind=("127.0.0.1", 0)) for i in ids}
-    with _lone_session() as session:
+    with lone_session() as session:
         sub = session.declare_subscriber(telemetry_key("gw", ids[0]), zenoh.handlers.FifoChannel(64))
         gw = Gateway(session, "gw", RING_50HZ, [], [vehicles[i].port for i in ids], "wallclock", 0.5)
         runner = threading.Thread(target=gw.run)
