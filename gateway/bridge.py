@@ -132,27 +132,42 @@ class Gateway:
         self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
         self.counts["telemetry"] += 1
 
-    def _on_telemetry(self, vid: int, msg) -> None:
+    def _telemetry_of(self, vid: int, msg) -> TelemetryMsg:
+        """Vehicle ``vid``'s LOCAL_POSITION_NED as telemetry (no vehicles in reach yet); kept as its latest."""
         k = int(msg.time_boot_ms) // self.period_ms
         tel = TelemetryMsg(vid, k, k * self.period, np.array([msg.x, msg.y, msg.z][: self.n], dtype=float),
                            np.array([msg.vx, msg.vy, msg.vz][: self.n], dtype=float), self.nobody)
         self.latest[vid] = tel
+        return tel
+
+    def _on_reports(self, reports: list[tuple[int, Any]]) -> None:
+        """Publish a batch of (vehicle id, LOCAL_POSITION_NED) as telemetry.
+
+        In lockstep, tick k goes out once every vehicle has reported it. In wall clock, every
+        vehicle's position of the batch is taken in before any goes out, so each vehicle's
+        neighbours in reach are the newest the gateway holds.
+        """
+        tels = [self._telemetry_of(vid, msg) for vid, msg in reports]
         if self.reach is None:
-            self._publish(tel)
-        elif self.clock == "lockstep":  # tick k goes out once every vehicle has reported it
-            tick = self.by_tick[k]
-            tick[vid] = tel
-            if len(tick) == len(self.ids):
-                positions = np.array([tick[i].x for i in self.ids])
-                velocities = np.array([tick[i].v for i in self.ids])
-                for i in self.ids:
-                    self._publish(tick[i], positions, velocities)
-                for old in [t for t in self.by_tick if t <= k]:
-                    del self.by_tick[old]
+            for tel in tels:
+                self._publish(tel)
+        elif self.clock == "lockstep":
+            for tel in tels:
+                tick = self.by_tick[tel.k]
+                tick[tel.id] = tel
+                if len(tick) == len(self.ids):
+                    positions = np.array([tick[i].x for i in self.ids])
+                    velocities = np.array([tick[i].v for i in self.ids])
+                    for i in self.ids:
+                        self._publish(tick[i], positions, velocities)
+                    for old in [t for t in self.by_tick if t <= tel.k]:
+                        del self.by_tick[old]
         else:
-            a = self.index[vid]
-            self.positions[a], self.velocities[a] = tel.x, tel.v
-            self._publish(tel, self.positions, self.velocities)
+            for tel in tels:
+                a = self.index[tel.id]
+                self.positions[a], self.velocities[a] = tel.x, tel.v
+            for tel in tels:
+                self._publish(tel, self.positions, self.velocities)
 
     def _watchdog(self) -> None:
         """Wall clock: zero velocity for vehicles whose command is older than the age limit."""
@@ -199,8 +214,7 @@ class Gateway:
                 else:
                     reports, superseded = newest_reports(self._reports(poller.receive(0.01, passes=DRAIN_PASSES)))
                     self.counts["telemetry_superseded"] += superseded
-                for vid, msg in reports:
-                    self._on_telemetry(vid, msg)
+                self._on_reports(reports)
                 if self.clock == "wallclock":
                     self._watchdog()
         finally:

@@ -1,6 +1,5 @@
 """An agent's warm-up before its first tick runs the tick's code on a scratch controller only."""
 
-
 import numpy as np
 import pytest
 

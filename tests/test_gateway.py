@@ -1,5 +1,6 @@
 """The gateway in wall-clock mode forwards each vehicle's newest report, never a backlog in turn."""
 
+import contextlib
 import threading
 import time
 from types import SimpleNamespace
@@ -30,38 +31,52 @@ def test_newest_report_of_each_vehicle_wins_in_the_order_vehicles_first_came():
     assert newest_reports([]) == ([], 0)
 
 
-@pytest.mark.timeout(60)
-def test_a_backlog_of_reports_goes_out_as_the_newest_only():
+def _ticks_out(clock: str, reporting: int) -> tuple[list[int], dict]:
+    """Queue ``BACKLOG`` reports from each of the first ``reporting`` vehicles of ring_50hz in a
+    real gateway's sockets, then let it run: the ticks of vehicle 1's telemetry it publishes, and
+    its counters."""
     scenario = load_scenario(RING_50HZ)
     ids = [a.id for a in scenario.agents]
-    vehicles = {i: MavlinkUdp(i, 1, bind=("127.0.0.1", 0)) for i in ids}
-    with lone_session() as session:
-        sub = session.declare_subscriber(telemetry_key("gw", ids[0]), zenoh.handlers.FifoChannel(64))
-        gw = Gateway(session, "gw", RING_50HZ, [], [vehicles[i].port for i in ids], "wallclock", 0.5)
-        runner = threading.Thread(target=gw.run)
-        try:
-            vehicle = vehicles[ids[0]]
-            vehicle.peer = ("127.0.0.1", gw.links[ids[0]].port)
-            for k in range(BACKLOG):  # reports queue in the gateway's socket before it reads
-                vehicle.send(vehicle.mav.local_position_ned_encode(k * 20, *three([0.1 * k, 0.0]), *three([0.0, 0.0])))
-            time.sleep(0.1)
-            runner.start()
-            deadline = time.monotonic() + 10.0
-            ticks: list[int] = []
-            while time.monotonic() < deadline and not ticks:
-                while (sample := sub.handler.try_recv()) is not None:
-                    ticks.append(decode_telemetry(bytes(sample.payload), ids[0], scenario.n, set(ids)).k)
-                time.sleep(0.02)
-            time.sleep(0.3)  # nothing else may follow
+    with contextlib.ExitStack() as stack:
+        vehicles = {}
+        for i in ids:
+            vehicles[i] = MavlinkUdp(i, 1, bind=("127.0.0.1", 0))
+            stack.callback(vehicles[i].close)
+        session = stack.enter_context(lone_session())
+        sub = session.declare_subscriber(telemetry_key("gw", ids[0]), zenoh.handlers.FifoChannel(256))
+        stack.callback(sub.undeclare)
+        gw = Gateway(session, "gw", RING_50HZ, [], [vehicles[i].port for i in ids], clock, 0.5)
+        stack.callback(gw.close)
+        for i in ids[:reporting]:  # reports queue in the gateway's sockets before it reads
+            vehicles[i].peer = ("127.0.0.1", gw.links[i].port)
+            for k in range(BACKLOG):
+                vehicles[i].send(vehicles[i].mav.local_position_ned_encode(k * 20, *three([3.0 * i, 0.1 * k]), *three([0.0, 0.0])))
+        time.sleep(0.1)
+        runner = threading.Thread(target=gw.run, daemon=True)
+        runner.start()
+        stack.callback(runner.join, 10.0)
+        stack.callback(gw.stop.set)
+        ticks: list[int] = []
+        deadline, quiet_since = time.monotonic() + 10.0, time.monotonic()
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.5:  # until 0.5 s without news
             while (sample := sub.handler.try_recv()) is not None:
                 ticks.append(decode_telemetry(bytes(sample.payload), ids[0], scenario.n, set(ids)).k)
-        finally:
-            gw.stop.set()
-            if runner.is_alive():
-                runner.join(10.0)
-            gw.close()
-            sub.undeclare()
-            for v in vehicles.values():
-                v.close()
+                quiet_since = time.monotonic()
+            time.sleep(0.02)
+        counts = dict(gw.counts)
+    assert not runner.is_alive()
+    return ticks, counts
+
+
+@pytest.mark.timeout(60)
+def test_a_backlog_of_reports_goes_out_as_the_newest_only():
+    ticks, counts = _ticks_out("wallclock", reporting=1)
     assert ticks == [BACKLOG - 1]
-    assert gw.counts["telemetry_superseded"] == BACKLOG - 1 and gw.counts["telemetry"] == 1
+    assert counts["telemetry_superseded"] == BACKLOG - 1 and counts["telemetry"] == 1
+
+
+@pytest.mark.timeout(60)
+def test_in_lockstep_every_report_goes_out():
+    ticks, counts = _ticks_out("lockstep", reporting=4)  # a tick goes out once every vehicle reported it
+    assert ticks == list(range(BACKLOG))
+    assert "telemetry_superseded" not in counts and counts["telemetry"] == 4 * BACKLOG

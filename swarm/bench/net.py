@@ -316,8 +316,10 @@ class RunSampler:
 
     def compute_ms(self, window_s: float) -> float:
         """Median of the compute probe (ms of CPU, :func:`compute_cpu_ms`) over the last ``window_s`` seconds."""
+        if not self.compute:
+            raise RuntimeError("no compute probe was taken: the run was too short to measure")
         end_t = self.compute[-1][0]
-        return float(np.median([ms for t, ms in self.compute if t >= end_t - window_s]))
+        return float(np.median([ms for t, ms in self.compute if t >= end_t - max(window_s, 0.0)]))
 
     def rss_mb(self, prefix: str) -> float:
         """Mean over the children named ``prefix...`` of each one's peak resident memory (MB)."""
@@ -353,7 +355,7 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         per second), ``edges``, ``gateway_cpu_pct`` (% of one core), ``chain_latency_ms``
         (``{"p50", "p99"}``, ms), ``compute_ms`` (the machine's compute probe during the flight,
         median, ms of CPU), ``min_distance_m`` (the closest two vehicles came, by the plant's own
-        monitor, m) and ``safety_radius_m``.
+        monitor, m; None when it saw no pair) and ``safety_radius_m``.
 
     Raises
     ------
@@ -388,7 +390,7 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         "edges": len(doc["graph"]["edges"]),
         "chain_latency_ms": _percentiles_ms([v / 1e3 for v in plant["chain_latency_ms"]]),
         "compute_ms": sampler.compute_ms(window),
-        "min_distance_m": plant["min_distance"],
+        "min_distance_m": plant["min_distance"],  # None when the plant saw no pair
         "safety_radius_m": doc["interagent"]["safety_radius"],
     }
 
@@ -405,7 +407,7 @@ def median_of_runs(runs: list[dict[str, Any]]) -> dict[str, Any]:
     row: dict[str, Any] = {k: float(np.median([run[k] for run in ok])) for k in SCALE_KEYS if k != "edges"}
     row["edges"] = ok[0]["edges"]
     row["safety_radius_m"] = ok[0]["safety_radius_m"]
-    row["unsafe_runs"] = sum(run["min_distance_m"] < run["safety_radius_m"] for run in ok)
+    row["unsafe_runs"] = sum(run["min_distance_m"] is not None and run["min_distance_m"] < run["safety_radius_m"] for run in ok)
     row["runs"] = [run if "error" in run else {k: run[k] for k in (*SCALE_KEYS, *RUN_KEYS) if k != "edges"}
                    for run in runs]
     return row
@@ -446,8 +448,9 @@ def bench_net(sizes: tuple[int, ...] = (4, 16, 32, 64), duration: float = 10.0, 
         safety_radius_m, unsafe_runs, runs}}, "machine": {"before": ..., "after": ...}}``
         (:func:`swarm.bench.machine.machine_speed`); each run in ``runs`` has its own figures,
         chain latency, compute probe and closest pair (:func:`scale_run`); ``unsafe_runs`` counts
-        the runs whose closest pair came nearer than the safety radius. A size whose every run failed gets ``{"error": message}`` instead, and the chain latency
-        is None when every size failed.
+        the runs whose closest pair came nearer than the safety radius. A size whose every run
+        failed gets ``{"error": message}`` instead, and the chain latency is None when every size
+        failed.
     """
     if repeat < 1:
         raise ValueError("repeat must be at least 1")
@@ -499,7 +502,7 @@ def format_report(fig: dict[str, Any]) -> str:
         failed = len(row["runs"]) - len(each)
         missed = " / ".join(f"{run['missed_pct']:.2f}" for run in each)
         probe = " / ".join(f"{run['compute_ms']:.0f}" for run in each)
-        closest = " / ".join(f"{run['min_distance_m']:.2f}" for run in each)
+        closest = " / ".join("-" if run["min_distance_m"] is None else f"{run['min_distance_m']:.2f}" for run in each)
         lines.append(f"  N = {n}: missed {missed} %, compute probe during the run {probe} ms, closest pair {closest} m"
                      f" (safety radius {row['safety_radius_m']:.2f} m, {row['unsafe_runs']} unsafe)"
                      + (f", {failed} failed" if failed else ""))

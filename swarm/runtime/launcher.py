@@ -136,7 +136,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     that the launcher does not compete with the swarm for CPU; metrics.json then holds the counters.
     ``session_mode`` is the Zenoh mode of the gateway and the agents: ``peer`` (direct links between
     peers, lowest latency), ``client`` (one link each, through the router: less work per process) or
-    ``auto`` (:func:`swarm.runtime.topology.session_mode`).
+    ``auto`` (:func:`swarm.runtime.topology.session_mode`). A completed run whose agents missed more
+    than 1 % of their ticks gets a warning on stderr, quiet or not (:mod:`swarm.runtime.overload`).
     """
     asm = assemble(scenario)
     session_mode = topology.session_mode(session_mode, len(asm.ids))

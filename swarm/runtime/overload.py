@@ -1,7 +1,8 @@
-"""Whether a wall-clock run kept its control rate, and the warning ``swarm run`` prints when not.
+"""Whether a run kept its control rate, and the warning ``swarm run`` prints when not.
 
-A wall-clock agent that is still busy when its vehicle's next report comes skips that tick
-(``missed_ticks``). A few skips are the machine's hiccups; many mean the host does not have the
+A wall-clock agent steps on its vehicle's newest report; a report it never stepped on - it was
+still busy, or the gateway forwarded only a newer one - is a missed tick (``missed_ticks``; a
+lockstep run has none). A few are the machine's hiccups; many mean the host does not have the
 CPU for this many agents at this rate, and then the commands reach the vehicles late and held for
 several periods - outside what the safety filter's margins and the adaptive law assume (one
 control period per command). On the 2-core reference host, 64 agents at 50 Hz miss about half
