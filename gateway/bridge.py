@@ -32,7 +32,7 @@ import zenoh
 
 from swarm.assembly import agents_in_order
 from swarm.control.sensed import SensedAgents
-from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
+from swarm.mavlink_udp import DRAIN_PASSES, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.runtime.thread_state import keep_thread_state
@@ -41,7 +41,6 @@ from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_co
 
 HEARTBEAT_PERIOD = 1.0
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
-DRAIN_PASSES = 64  # wall clock: datagrams read per vehicle in one go, so that a backlog is read at once
 
 
 def newest_reports(reports: list[tuple[int, Any]]) -> tuple[list[tuple[int, Any]], int]:

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm.assembly import Assembly, assemble
-from swarm.mavlink_udp import VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat, three
+from swarm.mavlink_udp import DRAIN_PASSES, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat, three
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.scenario import load_scenario
 from swarm.sim.safety_monitor import SafetyMonitor
@@ -42,7 +42,6 @@ HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 RESEND_AFTER = 1.0
-QUEUED_SETPOINTS = 64  # datagrams read per vehicle and period: the newest wins even after a long stall
 
 
 class VehicleServer:
@@ -94,10 +93,11 @@ class VehicleServer:
             ep.send(ep.mav.local_position_ned_encode(stamp, *three(reported[a]), *three(velocity[a])))
 
     def _setpoints(self, timeout: float) -> dict[int, tuple[int, np.ndarray]]:
-        """Velocity setpoints received within ``timeout``: id -> (time_boot_ms, u), the last of each vehicle."""
+        """Velocity setpoints received within ``timeout``: id -> (time_boot_ms, u), the last of each vehicle
+        (up to ``DRAIN_PASSES`` datagrams each: the newest wins even after a long stall)."""
         got: dict[int, tuple[int, np.ndarray]] = {}
         m = self.asm.scenario.m
-        for vid, arrival, msg in self.poller.receive(timeout, passes=QUEUED_SETPOINTS):
+        for vid, arrival, msg in self.poller.receive(timeout, passes=DRAIN_PASSES):
             if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
                 stamp = int(msg.time_boot_ms)
                 got[vid] = (stamp, np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))

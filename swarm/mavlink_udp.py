@@ -20,6 +20,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 VELOCITY_ONLY_MASK = 3527
 MAX_DATAGRAM = 4096
 MAX_PASSES = 8  # datagrams read per endpoint in one EndpointPoller.receive
+DRAIN_PASSES = 64  # passes for a reader that keeps only the newest: a stall's backlog is read at once
 SO_TIMESTAMPNS = 35  # Linux (asm-generic/socket.h); Python's socket module does not name it
 TIMESPEC = struct.Struct("qq")
 

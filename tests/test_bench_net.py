@@ -40,14 +40,18 @@ def test_figures_are_medians_over_the_runs_that_completed():
     row = median_of_runs([_run(0.1, 3.0, 4.0), {"error": "N = 4: agent 2 died"}, _run(2.0, 5.0, 6.0), _run(0.3, 4.0, 3.0)])
     assert row["missed_pct"] == pytest.approx(0.3) and row["cpu_pct_per_agent"] == pytest.approx(4.0)
     assert row["unsafe_runs"] == 2 and row["safety_radius_m"] == 0.5  # closest pairs 0.4 and 0.3 m of 0.4, 0.6, 0.3
-    lone = median_of_runs([{**_run(0.1, 3.0, 4.0), "min_distance_m": None}])  # the plant saw no pair
-    assert lone["unsafe_runs"] == 0 and "closest pair - m" in format_report(
-        {"chain_latency_ms": median_chain(lone), "zenoh_rtt_ms": {"p50": 0.2, "p99": 0.4}, "scale": {"4": lone},
-         "machine": {}})
     assert row["edges"] == 6 and len(row["runs"]) == 4 and row["runs"][1] == {"error": "N = 4: agent 2 died"}
     chain = median_chain(row)
     assert chain["p99"] == pytest.approx(4.0) and chain["p50"] == pytest.approx(2.0) and len(chain["runs"]) == 3
     assert median_of_runs([{"error": "a"}, {"error": "b"}]) == {"error": "a; b"}
+
+
+@pytest.mark.timeout(10)
+def test_a_run_whose_plant_saw_no_pair_is_not_unsafe():
+    lone = median_of_runs([{**_run(0.1, 3.0, 4.0), "min_distance_m": None}])
+    assert lone["unsafe_runs"] == 0 and "closest pair - m" in format_report(
+        {"chain_latency_ms": median_chain(lone), "zenoh_rtt_ms": {"p50": 0.2, "p99": 0.4}, "scale": {"4": lone},
+         "machine": {}})
 
 
 @pytest.mark.timeout(10)
