@@ -12,15 +12,27 @@ key                                    publisher    payload
 ``swarm/<s>/alive/<role>/<id>``        every node   liveliness token (no payload)
 =====================================  ===========  ==========================================
 
-Every payload is a msgpack map with ``"v"`` (schema version), ``"kind"``, ``"id"`` (sender id,
-checked against the key), ``"k"`` (tick index), ``"t"`` (time, s) and its fields; vectors are
-msgpack ``bin`` of little-endian float64 values (exact, and cheap to encode and check). The
-vehicles in reach of a telemetry message are ``"others": {"ids": [j, ...], "x": bin, "vel": bin}``,
-their positions and velocities as row-major (K, n) matrices (schema 2; schema 1 had one entry
-per vehicle, which cost the gateway and every agent a few vectors per vehicle and tick). Decoding
-checks the version, every type, length and finite value and the sender id, and raises
-:class:`Rejected` with a short reason that the receiver counts; nothing malformed reaches the
-controller.
+Every payload is a msgpack array, a record of fixed fields in a fixed order that begins with the
+schema version, the kind and the sender id (checked against the key):
+
+=============  ==================================================================================
+kind           record
+=============  ==================================================================================
+``state``      ``[3, "state", id, k, t, status, n, vectors]``: x, z, Delta (n each), u (m), theta (m q)
+``cmd``        ``[3, "cmd", id, k, t, vectors]``: u (m)
+``telemetry``  ``[3, "telemetry", id, k, t, ids, vectors]``: x, velocity (n each), then the positions
+               and the velocities of the K vehicles ``ids`` in reach, each a row-major (K, n) matrix
+``stats``      ``[3, "stats", id, counters]``
+=============  ==================================================================================
+
+``k`` is the tick index, ``t`` the time (s), ``vectors`` one msgpack ``bin`` of little-endian
+float64 values (exact, and cheap to encode and check). Schema 3 is a record with one ``bin``
+because decoding is work that every agent does for every message of every tick: a state decodes in
+about half the time of schema 2's map with one ``bin`` per vector (and schema 2 had cut the
+telemetry of schema 1, one entry per vehicle in reach). The state carries n so that an observer
+without the scenario (``swarm monitor``) can read x and z. Decoding checks the version, every type,
+length and finite value and the sender id, and raises :class:`Rejected` with a short reason that
+the receiver counts; nothing malformed reaches the controller.
 """
 
 from __future__ import annotations
@@ -34,7 +46,7 @@ import numpy as np
 
 from swarm.control.sensed import SensedAgents
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 MAX_PAYLOAD = 65536
 MAX_OTHERS = 256
 
@@ -114,128 +126,126 @@ class StatsMsg:
     counters: dict[str, Any]
 
 
-def _pack(kind: str, body: dict[str, Any]) -> bytes:
-    return msgpack.packb({**body, "v": SCHEMA_VERSION, "kind": kind}, use_bin_type=True)
+def _floats(*arrays: np.ndarray) -> bytes:
+    """The arrays' values, each flattened row-major, as one little-endian float64 ``bin``."""
+    return np.concatenate(arrays, axis=None, dtype="<f8").tobytes()
 
 
-def _floats(arr: np.ndarray) -> bytes:
-    return np.ascontiguousarray(arr, dtype="<f8").tobytes()
+def _pack(kind: str, *fields: Any) -> bytes:
+    return msgpack.packb([SCHEMA_VERSION, kind, *fields], use_bin_type=True)
 
 
 def encode_state(m: StateMsg) -> bytes:
-    return _pack("state", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "z": _floats(m.z),
-                           "delta": _floats(m.delta), "u": _floats(m.u), "theta": _floats(m.theta), "status": m.status})
+    return _pack("state", m.id, m.k, m.t, m.status, m.x.size, _floats(m.x, m.z, m.delta, m.u, m.theta))
 
 
 def encode_command(m: CommandMsg) -> bytes:
-    return _pack("cmd", {"id": m.id, "k": m.k, "t": m.t, "u": _floats(m.u)})
+    return _pack("cmd", m.id, m.k, m.t, _floats(m.u))
 
 
 def encode_telemetry(m: TelemetryMsg) -> bytes:
-    others = {"ids": m.others.ids.tolist(), "x": _floats(m.others.x), "vel": _floats(m.others.v)}
-    return _pack("telemetry", {"id": m.id, "k": m.k, "t": m.t, "x": _floats(m.x), "vel": _floats(m.v), "others": others})
+    return _pack("telemetry", m.id, m.k, m.t, m.others.ids.tolist(), _floats(m.x, m.v, m.others.x, m.others.v))
 
 
 def encode_stats(m: StatsMsg) -> bytes:
-    return _pack("stats", {"id": m.id, "counters": m.counters})
+    return _pack("stats", m.id, m.counters)
 
 
-def _load(payload: bytes, kind: str, sender: int | None) -> dict[str, Any]:
+def _record(payload: bytes, kind: str, length: int, sender: int | None) -> list[Any]:
+    """The msgpack record of ``kind`` in ``payload``, with its version, kind, length and sender id
+    checked (``sender`` None: any id)."""
     if len(payload) > MAX_PAYLOAD:
         raise Rejected("too_large")
     try:
         doc = msgpack.unpackb(payload, raw=False, strict_map_key=True)
     except Exception:
         raise Rejected("undecodable") from None
-    if not isinstance(doc, dict):
-        raise Rejected("not_a_map")
-    if doc.get("v") != SCHEMA_VERSION:
+    if type(doc) is not list or not doc:
+        raise Rejected("not_a_record")
+    if doc[0] != SCHEMA_VERSION or type(doc[0]) is not int:
         raise Rejected("bad_version")
-    if doc.get("kind") != kind:
+    if len(doc) < 2 or doc[1] != kind:
         raise Rejected("wrong_kind")
-    msg_id = doc.get("id")
-    if not isinstance(msg_id, int) or isinstance(msg_id, bool):
+    if len(doc) != length:
+        raise Rejected("not_a_record")
+    msg_id = doc[2]
+    if type(msg_id) is not int:  # not a bool either
         raise Rejected("bad_id")
     if sender is not None and msg_id != sender:
         raise Rejected("id_mismatch")
     return doc
 
 
-def _int(doc: dict[str, Any], key: str) -> int:
-    val = doc.get(key)
-    if not isinstance(val, int) or isinstance(val, bool) or val < 0:
-        raise Rejected(f"bad_{key}")
+def _tick(val: Any) -> int:
+    if type(val) is not int or val < 0:
+        raise Rejected("bad_k")
     return val
 
 
-def _time(doc: dict[str, Any]) -> float:
-    val = doc.get("t")
-    if not isinstance(val, (int, float)) or isinstance(val, bool) or not math.isfinite(val):
+def _time(val: Any) -> float:
+    if type(val) not in (float, int) or not math.isfinite(val):
         raise Rejected("bad_t")
     return float(val)
 
 
-def _floats_of(fields: list[tuple[Any, str, int]]) -> list[np.ndarray]:
-    """Decode several float64 vectors at once: ``fields`` lists (raw value, reject reason, size).
-
-    Each raw value must be ``bytes`` of exactly 8 * size; all are joined and checked for finite
-    values in one pass (one array, then views into it: decoding is per message, not per vector).
-    """
-    for raw, reason, size in fields:
-        if not isinstance(raw, bytes) or len(raw) != 8 * size:
-            raise Rejected(reason)
-    flat = np.frombuffer(b"".join(raw for raw, _, _ in fields), dtype="<f8").astype(float)
+def _vectors(raw: Any, size: int) -> np.ndarray:
+    """``size`` float64 values from one ``bin`` of exactly 8 * size bytes, every one finite, shape (size,)."""
+    if type(raw) is not bytes or len(raw) != 8 * size:
+        raise Rejected("bad_vectors")
+    flat = np.frombuffer(raw, dtype="<f8").astype(float)
     if not np.isfinite(flat).all():
         raise Rejected("not_finite")
-    out, start = [], 0
-    for _, _, size in fields:
-        out.append(flat[start:start + size])
-        start += size
-    return out
+    return flat
 
 
 def decode_state(payload: bytes, sender: int, n: int, m: int, q: int) -> StateMsg:
     """Validate a state message from agent ``sender`` (n states, m inputs, m*q parameters)."""
-    doc = _load(payload, "state", sender)
-    status = doc.get("status")
-    if not isinstance(status, int) or isinstance(status, bool) or not -1 <= status <= 2:
+    _, _, msg_id, k, t, status, dims, raw = _record(payload, "state", 8, sender)
+    if type(status) is not int or not -1 <= status <= 2:
         raise Rejected("bad_status")
-    k, t = _int(doc, "k"), _time(doc)
-    x, z, delta, u, theta = _floats_of([(doc.get("x"), "bad_x", n), (doc.get("z"), "bad_z", n),
-                                        (doc.get("delta"), "bad_delta", n), (doc.get("u"), "bad_u", m),
-                                        (doc.get("theta"), "bad_theta", m * q)])
-    return StateMsg(doc["id"], k, t, x, z, delta, u, theta, status)
+    if dims != n or type(dims) is not int:
+        raise Rejected("bad_n")
+    k, t = _tick(k), _time(t)
+    flat = _vectors(raw, 3 * n + m + m * q)
+    return StateMsg(msg_id, k, t, flat[:n], flat[n:2 * n], flat[2 * n:3 * n], flat[3 * n:3 * n + m], flat[3 * n + m:], status)
+
+
+def observe_state(payload: bytes, sender: int) -> tuple[int, float, np.ndarray, np.ndarray, int]:
+    """Tick k, time t (s), x (n,), z (n,) and filter status of a state message from agent
+    ``sender``, for an observer that does not know the scenario (n comes from the record; the
+    vectors after x and z are only checked to be whole finite float64 values)."""
+    _, _, _, k, t, status, dims, raw = _record(payload, "state", 8, sender)
+    if type(status) is not int or not -1 <= status <= 2:
+        raise Rejected("bad_status")
+    if type(dims) is not int or dims < 1 or type(raw) is not bytes or len(raw) % 8 or len(raw) < 24 * dims:
+        raise Rejected("bad_vectors")
+    flat = _vectors(raw, len(raw) // 8)
+    return _tick(k), _time(t), flat[:dims], flat[dims:2 * dims], status
 
 
 def decode_command(payload: bytes, sender: int, m: int) -> CommandMsg:
     """Validate a command from agent ``sender``."""
-    doc = _load(payload, "cmd", sender)
-    k, t = _int(doc, "k"), _time(doc)
-    (u,) = _floats_of([(doc.get("u"), "bad_u", m)])
-    return CommandMsg(doc["id"], k, t, u)
+    _, _, msg_id, k, t, raw = _record(payload, "cmd", 6, sender)
+    return CommandMsg(msg_id, _tick(k), _time(t), _vectors(raw, m))
 
 
 def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> TelemetryMsg:
     """Validate telemetry of vehicle ``sender``; every vehicle in ``others`` must be a known one, once."""
-    doc = _load(payload, "telemetry", sender)
-    raw = doc.get("others")
-    if not isinstance(raw, dict):
-        raise Rejected("bad_others")
-    ids = raw.get("ids")
-    if not isinstance(ids, list) or len(ids) > MAX_OTHERS or not set(map(type, ids)) <= {int}:  # no bool, no float
+    _, _, msg_id, k, t, ids, raw = _record(payload, "telemetry", 7, sender)
+    if type(ids) is not list or len(ids) > MAX_OTHERS or not set(map(type, ids)) <= {int}:  # no bool, no float
         raise Rejected("bad_others")
     distinct = set(ids)
     if len(distinct) != len(ids) or not distinct <= known or sender in distinct:
         raise Rejected("bad_others")
-    k, t = _int(doc, "k"), _time(doc)
-    x, v, pos, vel = _floats_of([(doc.get("x"), "bad_x", n), (doc.get("vel"), "bad_vel", n),
-                                 (raw.get("x"), "bad_others", n * len(ids)), (raw.get("vel"), "bad_others", n * len(ids))])
-    return TelemetryMsg(doc["id"], k, t, x, v, SensedAgents(np.array(ids, dtype=int), pos.reshape(-1, n), vel.reshape(-1, n)))
+    k, t = _tick(k), _time(t)
+    flat = _vectors(raw, 2 * n * (1 + len(ids)))
+    others = flat[2 * n:].reshape(2, len(ids), n)  # positions, then velocities
+    return TelemetryMsg(msg_id, k, t, flat[:n], flat[n:2 * n], SensedAgents(np.array(ids, dtype=int), others[0], others[1]))
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:
     """Validate an agent's final counters."""
-    doc = _load(payload, "stats", sender)
-    if not isinstance(doc.get("counters"), dict):
+    _, _, msg_id, counters = _record(payload, "stats", 4, sender)
+    if type(counters) is not dict:
         raise Rejected("bad_counters")
-    return StatsMsg(doc["id"], doc["counters"])
+    return StatsMsg(msg_id, counters)

@@ -138,8 +138,8 @@ def test_a_killed_agent_stops_the_run_and_is_named(tmp_path):
 
 HOSTILE = {
     "garbage": b"\xc1\xc1\xc1 not msgpack",
-    "not_a_map": msgpack.packb([1, 2, 3]),
-    "bad_version": msgpack.packb({"v": 7, "kind": "state", "id": 2}),
+    "not_a_record": msgpack.packb({"v": SCHEMA_VERSION, "kind": "state", "id": 2}),
+    "bad_version": msgpack.packb([7, "state", 2]),
 }
 
 
@@ -148,28 +148,27 @@ def vec(*values: float) -> bytes:
 
 
 def hostile_states(sender: int) -> list[bytes]:
-    base = {"v": SCHEMA_VERSION, "kind": "state", "id": sender, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "z": vec(0.0, 0.0),
-            "delta": vec(0.0, 0.0), "u": vec(0.0, 0.0), "theta": vec(*[0.0] * 16), "status": 0}
-    variants = [dict(base, x="a"), dict(base, z=vec(float("nan"), 0.0)), dict(base, x=vec(*[0.0] * 30000)),
-                dict(base, x=[0.0, 0.0]), dict(base, id=sender + 1), dict(base, k=0), dict(base, k=10**9)]
-    return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
+    def record(id=sender, k=0, vectors=vec(*[0.0] * 24)):  # x, z, delta, u (n = m = 2), theta (16)
+        return msgpack.packb([SCHEMA_VERSION, "state", id, k, 0.0, 0, 2, vectors])
+
+    variants = [record(vectors="a"), record(vectors=vec(float("nan"), *[0.0] * 23)), record(vectors=vec(*[0.0] * 30000)),
+                record(vectors=[0.0] * 24), record(id=sender + 1), record(k=0), record(k=10**9)]
+    return list(HOSTILE.values()) + variants
 
 
 def hostile_telemetry(vid: int) -> list[bytes]:
-    none = {"ids": [], "x": b"", "vel": b""}
-    base = {"v": SCHEMA_VERSION, "kind": "telemetry", "id": vid, "k": 0, "t": 0.0, "x": vec(0.0, 0.0), "vel": vec(0.0, 0.0),
-            "others": none}
+    def record(id=vid, ids=(), vectors=vec(0.0, 0.0, 0.0, 0.0)):  # x, velocity (n = 2), then the vehicles in reach
+        return msgpack.packb([SCHEMA_VERSION, "telemetry", id, 0, 0.0, ids if isinstance(ids, str) else list(ids), vectors])
+
     other = vid % 4 + 1
-    variants = [dict(base, x=vec(1e308 * 10, 0.0)), dict(base, id=vid + 1), dict(base, others=dict(none, ids=[99])),
-                dict(base, others={"ids": [other], "x": vec(float("nan"), 0.0), "vel": vec(0.0, 0.0)}),
-                dict(base, others="many")]
-    return list(HOSTILE.values()) + [msgpack.packb(v) for v in variants]
+    variants = [record(vectors=vec(1e308 * 10, 0.0, 0.0, 0.0)), record(id=vid + 1), record(ids=(99,), vectors=vec(*[0.0] * 8)),
+                record(ids=(other,), vectors=vec(0.0, 0.0, 0.0, 0.0, float("nan"), 0.0, 0.0, 0.0)), record(ids="many")]
+    return list(HOSTILE.values()) + variants
 
 
 def hostile_commands(vid: int) -> list[bytes]:
-    base = {"v": SCHEMA_VERSION, "kind": "cmd", "id": vid, "k": 0, "t": 0.0}
-    return list(HOSTILE.values()) + [msgpack.packb(v) for v in (dict(base, u=vec(1e9, float("inf"))),
-                                                               dict(base, id=vid + 1, u=vec(5.0, 5.0)))]
+    return list(HOSTILE.values()) + [msgpack.packb([SCHEMA_VERSION, "cmd", vid, 0, 0.0, vec(1e9, float("inf"))]),
+                                     msgpack.packb([SCHEMA_VERSION, "cmd", vid + 1, 0, 0.0, vec(5.0, 5.0)])]
 
 
 @pytest.mark.timeout(240)
@@ -201,8 +200,8 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
     reasons = set()
     for counts in net["messages_rejected"].values():
         reasons |= set(counts)
-    for expected in ("undecodable", "not_a_map", "bad_version", "bad_x", "not_finite", "too_large", "id_mismatch", "stale",
-                     "bad_others"):
+    for expected in ("undecodable", "not_a_record", "bad_version", "bad_vectors", "not_finite", "too_large", "id_mismatch",
+                     "stale", "bad_others"):
         assert expected in reasons, (expected, net["messages_rejected"])
     assert net["safe"]
     gateway_log = (tmp_path / "logs" / "gateway.log").read_text()
@@ -238,6 +237,9 @@ def test_monitor_shows_a_live_swarm(tmp_path):
         finish(proc, 60)
     assert mon.returncode == 0, mon.stderr
     assert "4 agents" in mon.stdout and "agent   3  tick" in mon.stdout
+    row = next(line for line in mon.stdout.splitlines() if "agent   3  tick" in line)
+    x = row.split("x [")[1].split("]")[0].split()
+    assert len(x) == 2 and all(abs(float(v)) < 50.0 for v in x), row  # the position in metres (n = 2)
     assert all_gone(pids)
 
 

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 
 from swarm.control.sensed import SensedAgents
-from swarm.wire import (CommandMsg, Rejected, StateMsg, TelemetryMsg, decode_command, decode_state, decode_telemetry,
-                        encode_command, encode_state, encode_telemetry)
+from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, decode_command, decode_state,
+                        decode_stats, decode_telemetry, encode_command, encode_state, encode_stats, encode_telemetry,
+                        observe_state)
+
+STATE_FIELDS = ("v", "kind", "id", "k", "t", "status", "n", "vectors")
 
 
 def vec(*values: float) -> bytes:
@@ -16,9 +19,16 @@ def vec(*values: float) -> bytes:
 
 
 def state(**change) -> bytes:
-    doc = msgpack.unpackb(encode_state(StateMsg(2, 5, 0.1, np.ones(2), np.zeros(2), np.zeros(2), np.ones(2), np.arange(16.0), 1)))
+    """A valid state of agent 2 (n = 2, m = 2, q = 8) as a record, with the named fields changed."""
+    record = msgpack.unpackb(encode_state(StateMsg(2, 5, 0.1, np.ones(2), np.zeros(2), np.zeros(2), np.ones(2),
+                                                   np.arange(16.0), 1)))
+    doc = dict(zip(STATE_FIELDS, record))
     doc.update(change)
-    return msgpack.packb(doc)
+    return msgpack.packb([doc[f] for f in STATE_FIELDS])
+
+
+def state_vectors(x=(1.0, 1.0), z=(0.0, 0.0), delta=(0.0, 0.0), u=(1.0, 1.0), theta=tuple(range(16))) -> bytes:
+    return vec(*x, *z, *delta, *u, *theta)
 
 
 def sensed(others: dict[int, tuple[list[float], list[float]]]) -> SensedAgents:
@@ -30,7 +40,13 @@ def sensed(others: dict[int, tuple[list[float], list[float]]]) -> SensedAgents:
 
 def test_round_trips():
     st = decode_state(state(), 2, 2, 2, 8)
-    assert st.k == 5 and np.array_equal(st.theta, np.arange(16.0)) and st.status == 1
+    assert st.k == 5 and st.t == 0.1 and st.status == 1
+    assert np.array_equal(st.x, [1.0, 1.0]) and np.array_equal(st.z, [0.0, 0.0]) and np.array_equal(st.u, [1.0, 1.0])
+    assert np.array_equal(st.theta, np.arange(16.0))
+    assert state(vectors=state_vectors()) == state()
+    k, t, x, z, status = observe_state(state(), 2)
+    assert (k, t, status) == (5, 0.1, 1) and np.array_equal(x, [1.0, 1.0]) and np.array_equal(z, [0.0, 0.0])
+    assert decode_stats(encode_stats(StatsMsg(4, {"ticks": 10})), 4).counters == {"ticks": 10}
     tel = decode_telemetry(encode_telemetry(TelemetryMsg(3, 7, 0.14, np.array([1.5, -2.0]), np.array([0.1, 0.2]),
                                                          SensedAgents.nobody(2))), 3, 2, {3})
     assert np.array_equal(tel.v, [0.1, 0.2]) and len(tel.others) == 0 and tel.others.x.shape == (0, 2)
@@ -47,23 +63,31 @@ def test_round_trips():
 
 @pytest.mark.parametrize("payload, reason", [
     (b"\xc1\x00garbage", "undecodable"),
-    (msgpack.packb([1, 2, 3]), "not_a_map"),
+    (msgpack.packb({"v": SCHEMA_VERSION, "kind": "state"}), "not_a_record"),
+    (msgpack.packb([]), "not_a_record"),
+    (msgpack.packb([1, 2, 3]), "bad_version"),
     (state(v=99), "bad_version"),
+    (state(v=float(SCHEMA_VERSION)), "bad_version"),
     (state(kind="cmd"), "wrong_kind"),
+    (msgpack.packb([SCHEMA_VERSION, "state", 2, 5]), "not_a_record"),
     (state(id=3), "id_mismatch"),
     (state(id="2"), "bad_id"),
+    (state(id=True), "bad_id"),
     (state(k=-1), "bad_k"),
     (state(k=1.5), "bad_k"),
     (state(t=math.inf), "bad_t"),
-    (state(x="a"), "bad_x"),
-    (state(x=[1.0, 2.0]), "bad_x"),
-    (state(x=vec(1.0)), "bad_x"),
-    (state(x=vec(1.0, 2.0) + b"\x00"), "bad_x"),
-    (state(z=vec(float("nan"), 0.0)), "not_finite"),
-    (state(u=vec(float("inf"), 0.0)), "not_finite"),
-    (state(theta=vec(*[0.0] * 15)), "bad_theta"),
+    (state(t="0.1"), "bad_t"),
+    (state(n=3), "bad_n"),
+    (state(vectors="a"), "bad_vectors"),
+    (state(vectors=[1.0, 2.0]), "bad_vectors"),
+    (state(vectors=state_vectors()[:-8]), "bad_vectors"),
+    (state(vectors=state_vectors() + b"\x00"), "bad_vectors"),
+    (state(vectors=state_vectors(z=(float("nan"), 0.0))), "not_finite"),
+    (state(vectors=state_vectors(u=(float("inf"), 0.0))), "not_finite"),
+    (state(vectors=state_vectors(theta=tuple(range(15)))), "bad_vectors"),
     (state(status=7), "bad_status"),
-    (state(x=vec(*[0.0] * 20000)), "too_large"),
+    (state(status=False), "bad_status"),
+    (state(vectors=vec(*[0.0] * 20000)), "too_large"),
 ])
 def test_state_rejections(payload, reason):
     with pytest.raises(Rejected) as info:
@@ -78,14 +102,32 @@ def test_telemetry_rejects_unknown_vehicles_itself_and_bad_entries():
     for payload in (tel({9: ([1.0, 1.0], [0.0, 0.0])}), tel({1: ([1.0, 1.0], [0.0, 0.0])})):
         with pytest.raises(Rejected, match="bad_others"):
             decode_telemetry(payload, 1, 2, {1, 2})
-    doc = msgpack.unpackb(tel({2: ([1.0, 1.0], [0.0, 0.0])}))
-    for others in ({"ids": [2], "x": vec(1.0), "vel": vec(0.0, 0.0)},  # a short matrix
-                   {"ids": [2, 2], "x": vec(1.0, 1.0, 1.0, 1.0), "vel": vec(0.0, 0.0, 0.0, 0.0)},  # twice the same
-                   {"ids": [True], "x": vec(1.0, 1.0), "vel": vec(0.0, 0.0)},
-                   {"ids": [2]}, [[2, vec(1.0, 1.0), vec(0.0, 0.0)]], "many"):
-        doc["others"] = others
-        with pytest.raises(Rejected, match="bad_others"):
-            decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})
-    doc["others"] = {"ids": [2], "x": vec(float("nan"), 1.0), "vel": vec(0.0, 0.0)}
-    with pytest.raises(Rejected, match="not_finite"):
-        decode_telemetry(msgpack.packb(doc), 1, 2, {1, 2})
+    record = msgpack.unpackb(tel({2: ([1.0, 1.0], [0.0, 0.0])}))
+    own = vec(0.0, 0.0, 0.0, 0.0)  # x and velocity
+    for ids, vectors, reason in (([2], own + vec(1.0, 1.0, 0.0), "bad_vectors"),  # a short matrix
+                                 ([2, 2], own + vec(*[1.0] * 8), "bad_others"),  # twice the same
+                                 ([True], own + vec(1.0, 1.0, 0.0, 0.0), "bad_others"),
+                                 ([2.0], own + vec(1.0, 1.0, 0.0, 0.0), "bad_others"),
+                                 ("many", own, "bad_others"),
+                                 ([2], own + vec(float("nan"), 1.0, 0.0, 0.0), "not_finite")):
+        with pytest.raises(Rejected, match=reason):
+            decode_telemetry(msgpack.packb(record[:5] + [ids, vectors]), 1, 2, {1, 2})
+
+
+def test_a_command_and_a_stats_record_are_checked_too():
+    cmd = msgpack.unpackb(encode_command(CommandMsg(1, 2, 0.04, np.array([1.0, 2.0]))))
+    with pytest.raises(Rejected, match="bad_vectors"):
+        decode_command(msgpack.packb(cmd[:5] + [vec(1.0)]), 1, 2)
+    with pytest.raises(Rejected, match="wrong_kind"):
+        decode_command(encode_stats(StatsMsg(1, {})), 1, 2)
+    with pytest.raises(Rejected, match="bad_counters"):
+        decode_stats(msgpack.packb([SCHEMA_VERSION, "stats", 1, [1, 2]]), 1)
+
+
+def test_the_observer_reads_x_and_z_of_any_size_and_rejects_what_cannot_hold_them():
+    st = StateMsg(7, 9, 0.5, np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0]), np.zeros(3), np.zeros(1), np.zeros(4), 0)
+    k, t, x, z, status = observe_state(encode_state(st), 7)
+    assert (k, t, status) == (9, 0.5, 0) and x.tolist() == [1.0, 2.0, 3.0] and z.tolist() == [4.0, 5.0, 6.0]
+    for payload in (state(n=0), state(n=9), state(vectors=vec(1.0, 2.0) + b"\x00")):
+        with pytest.raises(Rejected, match="bad_vectors"):
+            observe_state(payload, 2)

@@ -11,26 +11,30 @@ import signal
 import threading
 import time
 
-import msgpack
+import numpy as np
 import zenoh
 
 from swarm.runtime.session import config_from_args
+from swarm.wire import observe_state
 
 STATUS = {-1: "off", 0: "inactive", 1: "solved", 2: "INFEASIBLE"}
 
 
+def _vector(v: np.ndarray) -> str:
+    return " ".join(f"{value:8.3f}" for value in v)
+
+
 def main(args: argparse.Namespace) -> int:
-    latest: dict[str, dict] = {}
+    latest: dict[int, tuple[int, float, np.ndarray, np.ndarray, int]] = {}
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
 
     def on_state(sample: zenoh.Sample) -> None:
         try:
-            doc = msgpack.unpackb(bytes(sample.payload), raw=False)
-            if isinstance(doc, dict) and isinstance(doc.get("id"), int):
-                latest[str(doc["id"])] = doc
-        except Exception:
+            sender = int(str(sample.key_expr).split("/")[-2])
+            latest[sender] = observe_state(bytes(sample.payload), sender)
+        except ValueError:  # not an agent's key, or a state rejected (Rejected is a ValueError): not shown
             return
 
     end = None if args.seconds is None else time.monotonic() + args.seconds
@@ -39,12 +43,10 @@ def main(args: argparse.Namespace) -> int:
         try:
             while not stop.wait(1.0):
                 print(f"{len(latest)} agents")
-                for key in sorted(latest, key=int):
-                    d = latest[key]
-                    x = " ".join(f"{v:8.3f}" for v in d.get("x", []))
-                    z = " ".join(f"{v:8.3f}" for v in d.get("z", []))
-                    print(f"  agent {key:>3}  tick {d.get('k')}  t {d.get('t', 0):8.2f} s  x [{x}]  z [{z}]  "
-                          f"filter {STATUS.get(d.get('status'), '?')}", flush=True)
+                for agent in sorted(latest):
+                    k, t, x, z, status = latest[agent]
+                    print(f"  agent {agent:>3}  tick {k}  t {t:8.2f} s  x [{_vector(x)}]  z [{_vector(z)}]  "
+                          f"filter {STATUS[status]}", flush=True)
                 if end is not None and time.monotonic() >= end:
                     break
         finally:
