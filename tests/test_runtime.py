@@ -75,8 +75,9 @@ def finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
 
 
 @pytest.mark.timeout(240)
-def test_lockstep_run_reproduces_the_simulator(tmp_path):
-    proc = start_run(RING, tmp_path, "--set", "simulation.duration=1.5", "--quiet")
+@pytest.mark.parametrize("mode", ["auto", "client"])  # 4 agents: auto is a peer mesh; client: a star through the router
+def test_lockstep_run_reproduces_the_simulator(tmp_path, mode):
+    proc = start_run(RING, tmp_path, "--set", "simulation.duration=1.5", "--quiet", "--mode", mode)
     _, pids = wait_started(proc)
     code, _, err = finish(proc, 200)
     assert code == 0, err
