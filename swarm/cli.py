@@ -12,6 +12,7 @@ import numpy as np
 from swarm.control.design import DesignError
 from swarm.control.matching import MatchingError
 from swarm.runtime.topology import MODES, PEER_MESH_MAX_AGENTS
+from swarm.recording import RecordingError
 from swarm.scenario import ScenarioError, load_scenario
 
 
@@ -226,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (ScenarioError, DesignError, MatchingError) as err:
+    except (ScenarioError, DesignError, MatchingError, RecordingError) as err:
         print(f"swarm {args.command}: {err}", file=sys.stderr)
         return 2
 

@@ -21,6 +21,10 @@ import zenoh
 RECORDED_KINDS = ("agent/*/state", "agent/*/cmd", "agent/*/stats", "vehicle/*/telemetry")
 
 
+class RecordingError(ValueError):
+    """A recording that cannot be read as a run of this swarm."""
+
+
 class Recorder:
     """Subscribes to the swarm's keys and appends every sample to a file (writer thread).
 

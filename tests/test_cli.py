@@ -5,9 +5,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import msgpack
 import pytest
 
 from conftest import SCENARIOS
+from swarm.scenario import load_scenario
 
 RING = SCENARIOS / "paper" / "ring_adaptive_filter.toml"
 
@@ -88,3 +90,14 @@ def test_bench_net_json_is_one_line_with_every_figure():
 def test_bench_net_refuses_zero_repeats():
     proc = swarm("bench", "net", "--repeat", "0", timeout=20)
     assert proc.returncode == 2 and "--repeat: must be at least 1, not 0" in proc.stderr
+
+
+@pytest.mark.timeout(60)
+def test_report_of_a_recording_it_cannot_read_exits_2_naming_why(tmp_path: Path):
+    (tmp_path / "scenario.json").write_text(load_scenario(RING).model_dump_json())
+    old = msgpack.packb({"v": 2, "kind": "state", "id": 1, "k": 0, "t": 0.0})  # a schema-2 map
+    (tmp_path / "recording.msgpack").write_bytes(msgpack.packb([0.0, "swarm/s/agent/1/state", old], use_bin_type=True))
+    proc = swarm("report", str(tmp_path))
+    assert proc.returncode == 2
+    assert "none of its agents' messages could be read ({'not_a_record': 1})" in proc.stderr
+    assert "another wire schema than 3" in proc.stderr and "Traceback" not in proc.stderr

@@ -8,6 +8,7 @@ integration step) and, after the report, ``metrics.json`` and the plots.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +18,10 @@ from swarm.assembly import Assembly, assemble
 from swarm.control.design import reference_equilibrium
 from swarm.metrics import compute_metrics
 from swarm.plots import plot_run
-from swarm.recording import read_recording
+from swarm.recording import RecordingError, read_recording
 from swarm.scenario import Scenario
 from swarm.sim.timeseries import TimeSeries
-from swarm.wire import Rejected, decode_state, decode_stats
+from swarm.wire import SCHEMA_VERSION, Rejected, decode_state, decode_stats
 
 
 def load_run_scenario(run_dir: Path) -> Scenario:
@@ -29,7 +30,14 @@ def load_run_scenario(run_dir: Path) -> Scenario:
 
 
 def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[int, dict[str, Any]]]:
-    """The time series of every agent's state messages, and each agent's final counters."""
+    """The time series of every agent's state messages, and each agent's final counters.
+
+    Raises
+    ------
+    RecordingError
+        The recording holds the agents' messages but not one of them could be read (another wire
+        schema, or damage): a report of nothing would look like a run that never flew.
+    """
     s = asm.scenario
     ids = asm.ids
     index = {i: a for a, i in enumerate(ids)}
@@ -37,6 +45,7 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     states: dict[int, dict[int, Any]] = {i: {} for i in ids}
     stats: dict[int, dict[str, Any]] = {}
     expected_ticks = int(round(s.simulation.duration / s.control_period))
+    unreadable: Counter[str] = Counter()
     for _, key, payload in read_recording(path):
         parts = key.split("/")
         if len(parts) != 5 or parts[2] != "agent" or not parts[3].isdigit() or int(parts[3]) not in index:
@@ -49,8 +58,11 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
                     states[sender].setdefault(msg.k, msg)
             elif parts[4] == "stats":
                 stats[sender] = decode_stats(payload, sender).counters
-        except Rejected:
-            continue
+        except Rejected as err:
+            unreadable[err.reason] += 1
+    if unreadable and not stats and not any(states.values()):
+        raise RecordingError(f"{path}: none of its agents' messages could be read ({dict(unreadable)}); it was written with "
+                             f"another wire schema than {SCHEMA_VERSION}, or is damaged")
     ticks = max((max(v) + 1 for v in states.values() if v), default=0)
     series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
     series.t[:] = np.arange(ticks) * s.control_period
