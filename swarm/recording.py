@@ -8,6 +8,7 @@ yields the entries back.
 
 from __future__ import annotations
 
+import itertools
 import queue
 import threading
 import time
@@ -69,7 +70,24 @@ class Recorder:
 
 
 def read_recording(path: Path) -> Iterator[tuple[float, str, bytes]]:
-    """Yield ``(t_wall, key, payload)`` for every recorded message, in arrival order."""
+    """Yield ``(t_wall, key, payload)`` for every recorded message, in arrival order.
+
+    Raises
+    ------
+    RecordingError
+        An entry is not ``[t_wall, key, payload]`` (s, str, bytes) or the file is not msgpack; the
+        message names the entry. A tail cut short (a run killed while writing) ends the reading.
+    """
     with path.open("rb") as f:
-        for t, key, payload in msgpack.Unpacker(f, raw=False, use_list=True):
-            yield float(t), str(key), bytes(payload)
+        entries = msgpack.Unpacker(f, raw=False, use_list=True)
+        for number in itertools.count():
+            try:
+                entry = next(entries)
+            except StopIteration:
+                return
+            except (ValueError, msgpack.UnpackException) as err:  # msgpack's format errors are ValueErrors
+                raise RecordingError(f"{path}: entry {number} is not msgpack ({type(err).__name__})") from None
+            if (type(entry) is not list or len(entry) != 3 or type(entry[0]) not in (float, int) or type(entry[1]) is not str
+                    or type(entry[2]) is not bytes):
+                raise RecordingError(f"{path}: entry {number} is not [t_wall, key, payload]")
+            yield float(entry[0]), entry[1], entry[2]

@@ -79,6 +79,16 @@ def alive_key(swarm: str, role: str, node_id: int | str) -> str:
     return f"swarm/{swarm}/alive/{role}/{node_id}"
 
 
+def agent_of_key(key: str, kind: str) -> int | None:
+    """The agent id of a key ``swarm/<s>/agent/<id>/<kind>``, or None for any other key; the id
+    must be written as :func:`state_key` writes it (``03``, ``+3`` or ``3_0`` are no agent's)."""
+    parts = key.split("/")
+    if len(parts) != 5 or parts[0] != "swarm" or parts[2] != "agent" or parts[4] != kind:
+        return None
+    tail = parts[3]
+    return int(tail) if tail.isascii() and tail.isdigit() and tail == str(int(tail)) else None
+
+
 @dataclass(slots=True)
 class StateMsg:
     """Agent i's state at tick k: plant x (n,) as measured, reference z (n,), and for the record
@@ -151,9 +161,8 @@ def encode_stats(m: StatsMsg) -> bytes:
     return _pack("stats", m.id, m.counters)
 
 
-def _record(payload: bytes, kind: str, length: int, sender: int | None) -> list[Any]:
-    """The msgpack record of ``kind`` in ``payload``, with its version, kind, length and sender id
-    checked (``sender`` None: any id)."""
+def _record(payload: bytes, kind: str, length: int, sender: int) -> list[Any]:
+    """The msgpack record of ``kind`` in ``payload``, with its version, kind, length and sender id checked."""
     if len(payload) > MAX_PAYLOAD:
         raise Rejected("too_large")
     try:
@@ -171,7 +180,7 @@ def _record(payload: bytes, kind: str, length: int, sender: int | None) -> list[
     msg_id = doc[2]
     if type(msg_id) is not int:  # not a bool either
         raise Rejected("bad_id")
-    if sender is not None and msg_id != sender:
+    if msg_id != sender:
         raise Rejected("id_mismatch")
     return doc
 
@@ -183,7 +192,7 @@ def _tick(val: Any) -> int:
 
 
 def _time(val: Any) -> float:
-    if type(val) not in (float, int) or not math.isfinite(val):
+    if type(val) not in (float, int) or not math.isfinite(val) or val < 0:
         raise Rejected("bad_t")
     return float(val)
 
@@ -244,8 +253,17 @@ def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> Te
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:
-    """Validate an agent's final counters."""
+    """Validate an agent's final counters: names to counts (ints >= 0) or to maps of names to counts."""
     _, _, msg_id, counters = _record(payload, "stats", 4, sender)
-    if type(counters) is not dict:
+    if type(counters) is not dict or not all(type(key) is str and (_is_count(v) or _is_counts(v)) for key, v in counters.items()):
         raise Rejected("bad_counters")
     return StatsMsg(msg_id, counters)
+
+
+def _is_count(val: Any) -> bool:
+    return type(val) is int and val >= 0
+
+
+def _is_counts(val: Any) -> bool:
+    """A map of names to counts (ints >= 0), as ``messages_received`` and ``messages_rejected`` are."""
+    return type(val) is dict and all(type(key) is str and _is_count(v) for key, v in val.items())

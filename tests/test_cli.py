@@ -6,10 +6,12 @@ import sys
 from pathlib import Path
 
 import msgpack
+import numpy as np
 import pytest
 
 from conftest import SCENARIOS
 from swarm.scenario import load_scenario
+from swarm.wire import StateMsg, StatsMsg, encode_state, encode_stats
 
 RING = SCENARIOS / "paper" / "ring_adaptive_filter.toml"
 
@@ -92,12 +94,23 @@ def test_bench_net_refuses_zero_repeats():
     assert proc.returncode == 2 and "--repeat: must be at least 1, not 0" in proc.stderr
 
 
+def recording(*entries: list) -> bytes:
+    return b"".join(msgpack.packb(entry, use_bin_type=True) for entry in entries)
+
+
 @pytest.mark.timeout(60)
 def test_report_of_a_recording_it_cannot_read_exits_2_naming_why(tmp_path: Path):
     (tmp_path / "scenario.json").write_text(load_scenario(RING).model_dump_json())
     old = msgpack.packb({"v": 2, "kind": "state", "id": 1, "k": 0, "t": 0.0})  # a schema-2 map
-    (tmp_path / "recording.msgpack").write_bytes(msgpack.packb([0.0, "swarm/s/agent/1/state", old], use_bin_type=True))
-    proc = swarm("report", str(tmp_path))
-    assert proc.returncode == 2
-    assert "none of its agents' messages could be read ({'not_a_record': 1})" in proc.stderr
-    assert "another wire schema than 3" in proc.stderr and "Traceback" not in proc.stderr
+    other_n = encode_state(StateMsg(1, 0, 0.0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(16), 0))
+    stats = encode_stats(StatsMsg(1, {"ticks": 1}))  # readable: not enough for a report
+    cases = [(recording([0.0, "swarm/s/agent/1/state", old]), "none of its agents' state messages could be read "
+                                                               "({'not_a_record': 1})"),
+             (recording([0.0, "swarm/s/agent/1/state", other_n], [0.1, "swarm/s/agent/1/stats", stats]), "({'bad_n': 1})"),
+             (recording([0.0, "swarm/s/agent/1/stats", stats]) + b"\xc1", "entry 1 is not msgpack"),
+             (recording([0.0, "swarm/s/agent/1/stats"]), "entry 0 is not [t_wall, key, payload]")]
+    for data, expected in cases:
+        (tmp_path / "recording.msgpack").write_bytes(data)
+        proc = swarm("report", str(tmp_path))
+        assert proc.returncode == 2 and expected in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr

@@ -202,7 +202,7 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
     for counts in net["messages_rejected"].values():
         reasons |= set(counts)
     for expected in ("undecodable", "not_a_record", "bad_version", "bad_vectors", "not_finite", "too_large", "id_mismatch",
-                     "stale", "bad_others"):
+                     "stale", "future_tick", "bad_others"):
         assert expected in reasons, (expected, net["messages_rejected"])
     assert net["safe"]
     gateway_log = (tmp_path / "logs" / "gateway.log").read_text()

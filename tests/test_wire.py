@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from swarm.control.sensed import SensedAgents
-from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, decode_command, decode_state,
-                        decode_stats, decode_telemetry, encode_command, encode_state, encode_stats, encode_telemetry,
-                        observe_state)
+from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, agent_of_key, decode_command,
+                        decode_state, decode_stats, decode_telemetry, encode_command, encode_state, encode_stats,
+                        encode_telemetry, observe_state)
 
 STATE_FIELDS = ("v", "kind", "id", "k", "t", "status", "n", "vectors")
 
@@ -77,6 +77,7 @@ def test_round_trips():
     (state(k=1.5), "bad_k"),
     (state(t=math.inf), "bad_t"),
     (state(t="0.1"), "bad_t"),
+    (state(t=-0.02), "bad_t"),
     (state(n=3), "bad_n"),
     (state(vectors="a"), "bad_vectors"),
     (state(vectors=[1.0, 2.0]), "bad_vectors"),
@@ -120,8 +121,23 @@ def test_a_command_and_a_stats_record_are_checked_too():
         decode_command(msgpack.packb(cmd[:5] + [vec(1.0)]), 1, 2)
     with pytest.raises(Rejected, match="wrong_kind"):
         decode_command(encode_stats(StatsMsg(1, {})), 1, 2)
-    with pytest.raises(Rejected, match="bad_counters"):
-        decode_stats(msgpack.packb([SCHEMA_VERSION, "stats", 1, [1, 2]]), 1)
+    counters = {"ticks": 10, "messages_received": {"2": 9}, "messages_rejected": {}}
+    assert decode_stats(encode_stats(StatsMsg(1, counters)), 1).counters == counters
+    for bad in ([1, 2], {"ticks": "x"}, {"ticks": -1}, {"ticks": True}, {"ticks": 1.5}, {"messages_received": {"2": "9"}},
+                {"messages_received": {"2": {"3": 1}}}, {"ticks": b"10"}):
+        with pytest.raises(Rejected, match="bad_counters"):
+            decode_stats(msgpack.packb([SCHEMA_VERSION, "stats", 1, bad]), 1)
+    with pytest.raises(Rejected, match="undecodable"):  # a map key that is not a string
+        decode_stats(msgpack.packb([SCHEMA_VERSION, "stats", 1, {1: 2}]), 1)
+
+
+def test_only_an_agent_id_written_as_the_keys_write_it_names_an_agent():
+    assert agent_of_key("swarm/s/agent/3/state", "state") == 3
+    assert agent_of_key("swarm/s/agent/30/stats", "stats") == 30
+    for key in ("swarm/s/agent/03/state", "swarm/s/agent/+3/state", "swarm/s/agent/3_0/state", "swarm/s/agent/\u0663/state",
+                "swarm/s/agent/-3/state", "swarm/s/agent/3/cmd", "swarm/s/vehicle/3/state", "swarm/s/agent/3/state/x",
+                "other/s/agent/3/state"):
+        assert agent_of_key(key, "state") is None, key
 
 
 def test_the_observer_reads_x_and_z_of_any_size_and_rejects_what_cannot_hold_them():
@@ -130,4 +146,8 @@ def test_the_observer_reads_x_and_z_of_any_size_and_rejects_what_cannot_hold_the
     assert (k, t, status) == (9, 0.5, 0) and x.tolist() == [1.0, 2.0, 3.0] and z.tolist() == [4.0, 5.0, 6.0]
     for payload in (state(n=0), state(n=9), state(vectors=vec(1.0, 2.0) + b"\x00")):
         with pytest.raises(Rejected, match="bad_vectors"):
+            observe_state(payload, 2)
+    for payload, reason in ((state(vectors=state_vectors(theta=(math.nan,) * 16)), "not_finite"), (state(k=-1), "bad_k"),
+                            (state(t=math.nan), "bad_t"), (state(status=3), "bad_status"), (state(id=3), "id_mismatch")):
+        with pytest.raises(Rejected, match=reason):
             observe_state(payload, 2)

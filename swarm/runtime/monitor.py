@@ -15,7 +15,7 @@ import numpy as np
 import zenoh
 
 from swarm.runtime.session import config_from_args
-from swarm.wire import observe_state
+from swarm.wire import Rejected, agent_of_key, observe_state
 
 STATUS = {-1: "off", 0: "inactive", 1: "solved", 2: "INFEASIBLE"}
 
@@ -31,10 +31,12 @@ def main(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
 
     def on_state(sample: zenoh.Sample) -> None:
+        sender = agent_of_key(str(sample.key_expr), "state")
+        if sender is None:
+            return
         try:
-            sender = int(str(sample.key_expr).split("/")[-2])
             latest[sender] = observe_state(bytes(sample.payload), sender)
-        except ValueError:  # not an agent's key, or a state rejected (Rejected is a ValueError): not shown
+        except Rejected:  # not shown
             return
 
     end = None if args.seconds is None else time.monotonic() + args.seconds

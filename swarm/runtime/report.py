@@ -21,7 +21,7 @@ from swarm.plots import plot_run
 from swarm.recording import RecordingError, read_recording
 from swarm.scenario import Scenario
 from swarm.sim.timeseries import TimeSeries
-from swarm.wire import SCHEMA_VERSION, Rejected, decode_state, decode_stats
+from swarm.wire import SCHEMA_VERSION, Rejected, agent_of_key, decode_state, decode_stats
 
 
 def load_run_scenario(run_dir: Path) -> Scenario:
@@ -35,8 +35,10 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     Raises
     ------
     RecordingError
-        The recording holds the agents' messages but not one of them could be read (another wire
-        schema, or damage): a report of nothing would look like a run that never flew.
+        The recording holds agents' messages but not one of their states could be read (another
+        wire schema, or another scenario's dimensions): a report of nothing would look like a run
+        that never flew. Also raised by :func:`swarm.recording.read_recording` for a file that is
+        not a recording.
     """
     s = asm.scenario
     ids = asm.ids
@@ -45,24 +47,24 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     states: dict[int, dict[int, Any]] = {i: {} for i in ids}
     stats: dict[int, dict[str, Any]] = {}
     expected_ticks = int(round(s.simulation.duration / s.control_period))
-    unreadable: Counter[str] = Counter()
+    unreadable: Counter[str] = Counter()  # state messages that could not be read, by reason
     for _, key, payload in read_recording(path):
-        parts = key.split("/")
-        if len(parts) != 5 or parts[2] != "agent" or not parts[3].isdigit() or int(parts[3]) not in index:
-            continue
-        sender = int(parts[3])
-        try:
-            if parts[4] == "state":
+        if (sender := agent_of_key(key, "state")) in index:
+            try:
                 msg = decode_state(payload, sender, s.n, s.m, q)
-                if msg.k < expected_ticks:  # the first message of a tick is the one the neighbours used
-                    states[sender].setdefault(msg.k, msg)
-            elif parts[4] == "stats":
+            except Rejected as err:
+                unreadable[err.reason] += 1
+                continue
+            if msg.k < expected_ticks:  # the first message of a tick is the one the neighbours used
+                states[sender].setdefault(msg.k, msg)
+        elif (sender := agent_of_key(key, "stats")) in index:
+            try:
                 stats[sender] = decode_stats(payload, sender).counters
-        except Rejected as err:
-            unreadable[err.reason] += 1
-    if unreadable and not stats and not any(states.values()):
-        raise RecordingError(f"{path}: none of its agents' messages could be read ({dict(unreadable)}); it was written with "
-                             f"another wire schema than {SCHEMA_VERSION}, or is damaged")
+            except Rejected:  # counters that are not an agent's: left out
+                continue
+    if unreadable and not any(states.values()):
+        raise RecordingError(f"{path}: none of its agents' state messages could be read ({dict(unreadable)}); it was "
+                             f"written with another wire schema than {SCHEMA_VERSION} or for another scenario")
     ticks = max((max(v) + 1 for v in states.values() if v), default=0)
     series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
     series.t[:] = np.arange(ticks) * s.control_period
