@@ -37,7 +37,8 @@ from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
-from swarm.wire import Rejected, TelemetryMsg, alive_key, command_key, decode_command, encode_telemetry, telemetry_key
+from swarm.wire import (Rejected, TelemetryMsg, alive_key, alive_of_key, command_key, decode_command, encode_telemetry,
+                        telemetry_key)
 
 HEARTBEAT_PERIOD = 1.0
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
@@ -186,9 +187,7 @@ class Gateway:
         while missing and not self.stop.is_set():
             for reply in self.session.liveliness().get(alive_key(self.swarm, "agent", "*"), timeout=1.0):
                 if reply.ok is not None:
-                    tail = str(reply.ok.key_expr).rsplit("/", 1)[-1]
-                    if tail.isdigit():
-                        missing.discard(int(tail))
+                    missing.discard(alive_of_key(str(reply.ok.key_expr), "agent"))
             if missing and time.monotonic() > deadline:
                 raise TimeoutError(f"agents {sorted(missing)} did not come up")
             if missing:

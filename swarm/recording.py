@@ -85,7 +85,7 @@ def read_recording(path: Path) -> Iterator[tuple[float, str, bytes]]:
                 entry = next(entries)
             except StopIteration:
                 return
-            except (ValueError, msgpack.UnpackException) as err:  # msgpack's format errors are ValueErrors
+            except ValueError as err:  # msgpack's format and depth errors are ValueErrors
                 raise RecordingError(f"{path}: entry {number} is not msgpack ({type(err).__name__})") from None
             if (type(entry) is not list or len(entry) != 3 or type(entry[0]) not in (float, int) or type(entry[1]) is not str
                     or type(entry[2]) is not bytes):

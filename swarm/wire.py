@@ -79,14 +79,25 @@ def alive_key(swarm: str, role: str, node_id: int | str) -> str:
     return f"swarm/{swarm}/alive/{role}/{node_id}"
 
 
+def _node_id(text: str) -> int | None:
+    """The id ``text`` spells as the key functions write ids, or None (``03``, ``+3``, ``3_0`` spell none)."""
+    return int(text) if text.isascii() and text.isdigit() and text == str(int(text)) else None
+
+
 def agent_of_key(key: str, kind: str) -> int | None:
-    """The agent id of a key ``swarm/<s>/agent/<id>/<kind>``, or None for any other key; the id
-    must be written as :func:`state_key` writes it (``03``, ``+3`` or ``3_0`` are no agent's)."""
+    """The agent id of a key ``swarm/<s>/agent/<id>/<kind>``, or None for any other key."""
     parts = key.split("/")
     if len(parts) != 5 or parts[0] != "swarm" or parts[2] != "agent" or parts[4] != kind:
         return None
-    tail = parts[3]
-    return int(tail) if tail.isascii() and tail.isdigit() and tail == str(int(tail)) else None
+    return _node_id(parts[3])
+
+
+def alive_of_key(key: str, role: str) -> int | None:
+    """The node id of a liveliness key ``swarm/<s>/alive/<role>/<id>``, or None for any other key."""
+    parts = key.split("/")
+    if len(parts) != 5 or parts[0] != "swarm" or parts[2] != "alive" or parts[3] != role:
+        return None
+    return _node_id(parts[4])
 
 
 @dataclass(slots=True)
@@ -197,6 +208,13 @@ def _time(val: Any) -> float:
     return float(val)
 
 
+def _status(val: Any) -> int:
+    """A filter status code (-1 off, 0 inactive, 1 solved, 2 infeasible)."""
+    if type(val) is not int or not -1 <= val <= 2:
+        raise Rejected("bad_status")
+    return val
+
+
 def _vectors(raw: Any, size: int) -> np.ndarray:
     """``size`` float64 values from one ``bin`` of exactly 8 * size bytes, every one finite, shape (size,)."""
     if type(raw) is not bytes or len(raw) != 8 * size:
@@ -210,13 +228,13 @@ def _vectors(raw: Any, size: int) -> np.ndarray:
 def decode_state(payload: bytes, sender: int, n: int, m: int, q: int) -> StateMsg:
     """Validate a state message from agent ``sender`` (n states, m inputs, m*q parameters)."""
     _, _, msg_id, k, t, status, dims, raw = _record(payload, "state", 8, sender)
-    if type(status) is not int or not -1 <= status <= 2:
-        raise Rejected("bad_status")
+    status = _status(status)
     if dims != n or type(dims) is not int:
         raise Rejected("bad_n")
     k, t = _tick(k), _time(t)
     flat = _vectors(raw, 3 * n + m + m * q)
-    return StateMsg(msg_id, k, t, flat[:n], flat[n:2 * n], flat[2 * n:3 * n], flat[3 * n:3 * n + m], flat[3 * n + m:], status)
+    return StateMsg(msg_id, k, t, flat[:n], flat[n:2 * n], flat[2 * n:3 * n], flat[3 * n:3 * n + m], flat[3 * n + m:],
+                    status)
 
 
 def observe_state(payload: bytes, sender: int) -> tuple[int, float, np.ndarray, np.ndarray, int]:
@@ -224,8 +242,7 @@ def observe_state(payload: bytes, sender: int) -> tuple[int, float, np.ndarray, 
     ``sender``, for an observer that does not know the scenario (n comes from the record; the
     vectors after x and z are only checked to be whole finite float64 values)."""
     _, _, _, k, t, status, dims, raw = _record(payload, "state", 8, sender)
-    if type(status) is not int or not -1 <= status <= 2:
-        raise Rejected("bad_status")
+    status = _status(status)
     if type(dims) is not int or dims < 1 or type(raw) is not bytes or len(raw) % 8 or len(raw) < 24 * dims:
         raise Rejected("bad_vectors")
     flat = _vectors(raw, len(raw) // 8)
@@ -255,7 +272,8 @@ def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> Te
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:
     """Validate an agent's final counters: names to counts (ints >= 0) or to maps of names to counts."""
     _, _, msg_id, counters = _record(payload, "stats", 4, sender)
-    if type(counters) is not dict or not all(type(key) is str and (_is_count(v) or _is_counts(v)) for key, v in counters.items()):
+    entries = counters.items() if type(counters) is dict else None
+    if entries is None or not all(type(key) is str and (_is_count(v) or _is_counts(v)) for key, v in entries):
         raise Rejected("bad_counters")
     return StatsMsg(msg_id, counters)
 

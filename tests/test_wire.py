@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from swarm.control.sensed import SensedAgents
-from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, agent_of_key, decode_command,
-                        decode_state, decode_stats, decode_telemetry, encode_command, encode_state, encode_stats,
-                        encode_telemetry, observe_state)
+from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, agent_of_key, alive_of_key,
+                        decode_command, decode_state, decode_stats, decode_telemetry, encode_command, encode_state,
+                        encode_stats, encode_telemetry, observe_state)
 
 STATE_FIELDS = ("v", "kind", "id", "k", "t", "status", "n", "vectors")
 
@@ -138,6 +138,9 @@ def test_only_an_agent_id_written_as_the_keys_write_it_names_an_agent():
                 "swarm/s/agent/-3/state", "swarm/s/agent/3/cmd", "swarm/s/vehicle/3/state", "swarm/s/agent/3/state/x",
                 "other/s/agent/3/state"):
         assert agent_of_key(key, "state") is None, key
+    assert alive_of_key("swarm/s/alive/agent/12", "agent") == 12
+    for key in ("swarm/s/alive/agent/012", "swarm/s/alive/gateway/0", "swarm/s/alive/agent/1/x", "swarm/s/agent/1/state"):
+        assert alive_of_key(key, "agent") is None, key
 
 
 def test_the_observer_reads_x_and_z_of_any_size_and_rejects_what_cannot_hold_them():
