@@ -15,7 +15,10 @@ Two clocks:
     held over the period (the zero-order hold of ``swarm sim``).
 
 At the end it writes ``plant.json`` with the true final state and the minima of every barrier and
-of the inter-agent distance over every integration step (the truth the run's metrics use).
+of the inter-agent distance over every integration step (the truth the run's metrics use), and in
+wall clock whether the plant kept real time (:func:`lateness_summary`): a report sent late leaves
+the agents less of the period, and one sent more than a period late arrives with the next, so every
+agent misses a tick at once.
 """
 
 from __future__ import annotations
@@ -42,6 +45,29 @@ HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 RESEND_AFTER = 1.0
+
+
+def lateness_summary(lateness_s: list[float], period: float) -> dict[str, float | int] | None:
+    """How late the wall-clock reports went out, or None when there were none (lockstep).
+
+    Parameters
+    ----------
+    lateness_s : list of float
+        For each period, the time from its scheduled end to the moment its last vehicle's report
+        was sent (s): the plant's wake-up delay plus its own integration and sending.
+    period : float
+        Control period (s).
+
+    Returns
+    -------
+    dict
+        ``p50``, ``p99`` and ``max`` (ms), and ``behind``: the reports sent more than one period late.
+    """
+    if not lateness_s:
+        return None
+    ms = np.asarray(lateness_s) * 1e3
+    return {"p50": round(float(np.percentile(ms, 50)), 3), "p99": round(float(np.percentile(ms, 99)), 3),
+            "max": round(float(ms.max()), 3), "behind": int((ms > period * 1e3).sum())}
 
 
 class VehicleServer:
@@ -74,6 +100,7 @@ class VehicleServer:
         self._last_heartbeat = -HEARTBEAT_PERIOD
         self._sent_at: dict[int, float] = {}
         self.chain_latency_s: list[float] = []
+        self.report_lateness_s: list[float] = []
 
     def _heartbeats(self) -> None:
         now = time.monotonic()
@@ -168,6 +195,7 @@ class VehicleServer:
                 self.u[index[vid]] = u
             self._integrate_period()
             self._report()
+            self.report_lateness_s.append(time.monotonic() - (start + self.k * self.period))
 
     def truth(self) -> dict:
         """plant.json content."""
@@ -179,6 +207,7 @@ class VehicleServer:
             "min_distance": float(self.monitor.min_distance) if np.isfinite(self.monitor.min_distance) else None,
             "bad_datagrams": sum(ep.bad_datagrams for ep in self.endpoints.values()),
             "chain_latency_ms": [round(v * 1e3, 4) for v in self.chain_latency_s],
+            "report_lateness_ms": lateness_summary(self.report_lateness_s, self.period),
         }
 
     def close(self) -> None:

@@ -24,6 +24,8 @@ def test_zenoh_rtt_and_a_four_agent_run(tmp_path: Path):
     assert fig["cpu_pct_per_agent"] > 0 and fig["rss_mb_per_agent"] > 0
     assert fig["chain_latency_ms"]["p99"] >= fig["chain_latency_ms"]["p50"] > 0
     assert fig["compute_ms"] > 0
+    late = fig["plant_lateness_ms"]
+    assert 0 < late["p50"] <= late["p99"] <= late["max"] and late["behind"] >= 0
     assert fig["min_distance_m"] > fig["safety_radius_m"]  # 4 agents, light load: the barrier holds
     assert (tmp_path / "n4" / "metrics.json").exists()
     assert _children_of(os.getpid()) == []  # echo, router, plant, gateway and agents all gone
@@ -32,7 +34,8 @@ def test_zenoh_rtt_and_a_four_agent_run(tmp_path: Path):
 def _run(missed: float, cpu: float, p99: float) -> dict:
     return {"missed_pct": missed, "cpu_pct_per_agent": cpu, "rss_mb_per_agent": 82.0, "msgs_per_s": 600.0, "edges": 6,
             "gateway_cpu_pct": 10.0, "chain_latency_ms": {"p50": p99 / 2, "p99": p99}, "compute_ms": 10 * cpu,
-            "min_distance_m": p99 / 10, "safety_radius_m": 0.5}
+            "min_distance_m": p99 / 10, "safety_radius_m": 0.5,
+            "plant_lateness_ms": {"p50": cpu / 2, "p99": cpu, "max": 2 * cpu, "behind": int(missed)}}
 
 
 @pytest.mark.timeout(10)
@@ -62,6 +65,6 @@ def test_report_shows_medians_each_run_and_the_machine():
            "machine": {"before": probe, "after": {**probe, "compute_ms": 52.25}}}
     report = format_report(fig)
     assert "chain p99 4.00 / 6.00 ms" in report and ("N = 4: missed 0.10 / 2.00 %, compute probe during the run 30 / 50 ms, closest pair 0.40 / 0.60 m"
-            " (safety radius 0.50 m, 1 unsafe), 1 failed") in report
+            " (safety radius 0.50 m, 1 unsafe), plant reports late p99 3.0 / 5.0 ms (2 more than a period), 1 failed") in report
     assert "machine before: compute probe 41.5 ms, memory read 19.2 ns" in report
     assert "machine after : compute probe 52.2 ms" in report and "p99 90 us" in report

@@ -95,6 +95,7 @@ def test_lockstep_run_reproduces_the_simulator(tmp_path, mode):
         assert all(count >= 1499 for count in sources.values())
     assert net["ticks"] == {i: 1500 for i in "1234"}
     assert all(not r for r in net["messages_rejected"].values())
+    assert net["plant_report_lateness_ms"] is None  # simulated time: no schedule to be late for
     for name in ("recording.msgpack", "plant.json", "trajectories.png", "barrier.png", "formation_error.png"):
         assert (tmp_path / name).stat().st_size > 0
 
@@ -224,6 +225,8 @@ def test_wallclock_run_keeps_its_rate(tmp_path):
     ticks = sum(net["ticks"].values())
     missed = sum(net["missed_ticks"].values())
     assert ticks >= 4 * 190 and missed <= 0.05 * ticks
+    late = net["plant_report_lateness_ms"]  # the plant's own account of keeping real time
+    assert 0 < late["p50"] <= late["p99"] <= late["max"] and 0 <= late["behind"] < 200
 
 
 @pytest.mark.timeout(120)

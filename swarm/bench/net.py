@@ -56,7 +56,7 @@ RATE_HZ = 50.0
 STEADY_MARGIN_S = 1.0
 INTERRUPTED = 130
 SCALE_KEYS = ("missed_pct", "cpu_pct_per_agent", "rss_mb_per_agent", "msgs_per_s", "edges")
-RUN_KEYS = ("chain_latency_ms", "compute_ms", "min_distance_m")  # listed for each run, not as medians
+RUN_KEYS = ("chain_latency_ms", "compute_ms", "min_distance_m", "plant_lateness_ms")  # listed for each run, not as medians
 
 
 def _percentiles_ms(samples_s: list[float]) -> dict[str, float]:
@@ -355,7 +355,8 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         per second), ``edges``, ``gateway_cpu_pct`` (% of one core), ``chain_latency_ms``
         (``{"p50", "p99"}``, ms), ``compute_ms`` (the machine's compute probe during the flight,
         median, ms of CPU), ``min_distance_m`` (the closest two vehicles came, by the plant's own
-        monitor, m; None when it saw no pair) and ``safety_radius_m``.
+        monitor, m; None when it saw no pair), ``safety_radius_m`` and ``plant_lateness_ms`` (how late
+        the plant's reports went out: :func:`sim_plant.server.lateness_summary`).
 
     Raises
     ------
@@ -392,6 +393,7 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
         "compute_ms": sampler.compute_ms(window),
         "min_distance_m": plant["min_distance"],  # None when the plant saw no pair
         "safety_radius_m": doc["interagent"]["safety_radius"],
+        "plant_lateness_ms": plant["report_lateness_ms"],
     }
 
 
@@ -503,9 +505,11 @@ def format_report(fig: dict[str, Any]) -> str:
         missed = " / ".join(f"{run['missed_pct']:.2f}" for run in each)
         probe = " / ".join(f"{run['compute_ms']:.0f}" for run in each)
         closest = " / ".join("-" if run["min_distance_m"] is None else f"{run['min_distance_m']:.2f}" for run in each)
+        late = " / ".join(f"{run['plant_lateness_ms']['p99']:.1f}" for run in each)
+        behind = sum(run["plant_lateness_ms"]["behind"] for run in each)
         lines.append(f"  N = {n}: missed {missed} %, compute probe during the run {probe} ms, closest pair {closest} m"
-                     f" (safety radius {row['safety_radius_m']:.2f} m, {row['unsafe_runs']} unsafe)"
-                     + (f", {failed} failed" if failed else ""))
+                     f" (safety radius {row['safety_radius_m']:.2f} m, {row['unsafe_runs']} unsafe), plant reports late"
+                     f" p99 {late} ms ({behind} more than a period)" + (f", {failed} failed" if failed else ""))
     lines.append("")
     for when, probe in fig["machine"].items():
         lines.append(f"machine {when:6s}: compute probe {probe['compute_ms']:.1f} ms, memory read {probe['memory_read_ns']:.1f} ns, "

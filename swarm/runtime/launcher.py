@@ -27,7 +27,7 @@ from swarm.recording import RECORDED_KINDS, Recorder
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
-from swarm.runtime.overload import overload_warning
+from swarm.runtime.overload import overload_warning, plant_lag_warning
 from swarm.runtime.ports import free_port, free_ports
 from swarm.runtime.session import session_config
 from swarm.scenario import Scenario
@@ -192,9 +192,12 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
         print(json.dumps({k: metrics[k] for k in keys}, indent=2))
         print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
-    warning = overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period)
-    if warning is not None:
-        print(warning, file=sys.stderr, flush=True)
+    truth = run_dir / "plant.json"
+    lateness = json.loads(truth.read_text()).get("report_lateness_ms") if truth.exists() else None
+    for warning in (overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period),
+                    plant_lag_warning(lateness, scenario.control_period * 1e3)):
+        if warning is not None:
+            print(warning, file=sys.stderr, flush=True)
     return status
 
 

@@ -34,3 +34,17 @@ def overload_warning(counters: Mapping[str, Any], agents: int, rate_hz: float) -
             f"at {rate_hz:g} Hz in real time, so commands reached the vehicles late and were held for several periods, "
             "which the safety filter and the adaptive law do not allow for; run fewer agents per host or a lower "
             "control rate (simulation.control_rate)")
+
+
+def plant_lag_warning(lateness: Mapping[str, Any] | None, period_ms: float) -> str | None:
+    """The warning for a wall-clock run whose bundled plant sent reports more than a period late
+    (``lateness`` as :func:`sim_plant.server.lateness_summary` gives it), else None.
+
+    Such a report reaches the agents together with the next one, so every agent misses that tick
+    at once: the host did not have the CPU to keep the simulated vehicles in real time either.
+    """
+    if lateness is None or not lateness["behind"]:
+        return None
+    return (f"warning: the bundled plant sent {lateness['behind']} of its reports more than one control period "
+            f"({period_ms:g} ms) late (p99 {lateness['p99']:.1f} ms, max {lateness['max']:.1f} ms): it did not keep "
+            "real time on this host, and every agent missed those ticks at once")

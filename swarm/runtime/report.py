@@ -94,7 +94,9 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
         final_t = float(truth["final_t"])
         min_h = np.array([truth["min_h"][i] for i in ids]).reshape(len(ids), len(asm.barriers))
         min_distance = np.inf if truth["min_distance"] is None else float(truth["min_distance"])
+        lateness = truth.get("report_lateness_ms")
     else:
+        lateness = None
         final_x, final_t = series.x[-1], float(series.t[-1])
         min_h = series.h.min(axis=0) if len(series.t) else np.zeros((len(ids), len(asm.barriers)))
         pairs = np.triu_indices(len(ids), 1)
@@ -110,6 +112,7 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     )
     metrics["scenario"] = s.name
     metrics["law"] = s.controller.law
+    metrics["plant_report_lateness_ms"] = lateness  # wall clock only (sim_plant.server.lateness_summary)
     metrics.update(network_counters(asm, stats))
     return metrics, series
 
