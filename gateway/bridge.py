@@ -120,17 +120,28 @@ class Gateway:
             return
         self.counts["commands"] += 1
 
-    def _publish(self, tel: TelemetryMsg, positions: np.ndarray | None = None, velocities: np.ndarray | None = None) -> None:
-        """Publish ``tel`` with the vehicles within reach (positions/velocities (N, n) in id order, NaN if
-        unknown; None when the swarm does not sense)."""
-        if positions is not None and velocities is not None and self.reach is not None:
-            a = self.index[tel.id]
-            gap = positions - positions[a]
-            near = (gap * gap).sum(axis=1) <= self.reach**2  # False for vehicles not heard from (NaN), silently
-            near[a] = False
-            tel.others = SensedAgents(self.id_array[near], positions[near], velocities[near])
-        self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
-        self.counts["telemetry"] += 1
+    def _publish(self, tels: list[TelemetryMsg], positions: np.ndarray | None = None,
+                 velocities: np.ndarray | None = None) -> None:
+        """Publish each of ``tels`` with the vehicles within reach of it.
+
+        Parameters
+        ----------
+        tels : list of TelemetryMsg
+            Reports of distinct vehicles.
+        positions, velocities : ndarray, shape (N, n), optional
+            Every vehicle's newest position (m, NaN if never heard from) and velocity (m/s), in id
+            order; None when the swarm does not sense (no vehicles in reach are added).
+        """
+        if positions is not None and velocities is not None and self.reach is not None and tels:
+            rows = np.array([self.index[tel.id] for tel in tels])
+            gap = positions[rows, None, :] - positions[None, :, :]  # (len(tels), N, n), all pairs at once
+            near = (gap * gap).sum(axis=2) <= self.reach**2  # False for vehicles not heard from (NaN), silently
+            near[np.arange(len(tels)), rows] = False
+            for tel, row in zip(tels, near):
+                tel.others = SensedAgents(self.id_array[row], positions[row], velocities[row])
+        for tel in tels:
+            self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
+        self.counts["telemetry"] += len(tels)
 
     def _telemetry_of(self, vid: int, msg) -> TelemetryMsg:
         """Vehicle ``vid``'s LOCAL_POSITION_NED as telemetry (no vehicles in reach yet); kept as its latest."""
@@ -149,8 +160,7 @@ class Gateway:
         """
         tels = [self._telemetry_of(vid, msg) for vid, msg in reports]
         if self.reach is None:
-            for tel in tels:
-                self._publish(tel)
+            self._publish(tels)
         elif self.clock == "lockstep":
             for tel in tels:
                 tick = self.by_tick[tel.k]
@@ -158,16 +168,14 @@ class Gateway:
                 if len(tick) == len(self.ids):
                     positions = np.array([tick[i].x for i in self.ids])
                     velocities = np.array([tick[i].v for i in self.ids])
-                    for i in self.ids:
-                        self._publish(tick[i], positions, velocities)
+                    self._publish([tick[i] for i in self.ids], positions, velocities)
                     for old in [t for t in self.by_tick if t <= tel.k]:
                         del self.by_tick[old]
         else:
             for tel in tels:
                 a = self.index[tel.id]
                 self.positions[a], self.velocities[a] = tel.x, tel.v
-            for tel in tels:
-                self._publish(tel, self.positions, self.velocities)
+            self._publish(tels, self.positions, self.velocities)
 
     def _watchdog(self) -> None:
         """Wall clock: zero velocity for vehicles whose command is older than the age limit."""

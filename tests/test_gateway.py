@@ -11,7 +11,7 @@ import zenoh
 from gateway.bridge import Gateway, newest_reports
 from swarm.mavlink_udp import MavlinkUdp, three
 from swarm.scenario import load_scenario
-from swarm.wire import decode_telemetry, telemetry_key
+from swarm.wire import TelemetryMsg, decode_telemetry, telemetry_key
 
 from conftest import SCENARIOS, lone_session
 
@@ -31,10 +31,10 @@ def test_newest_report_of_each_vehicle_wins_in_the_order_vehicles_first_came():
     assert newest_reports([]) == ([], 0)
 
 
-def _ticks_out(clock: str, reporting: int) -> tuple[list[int], dict]:
-    """Queue ``BACKLOG`` reports from each of the first ``reporting`` vehicles of ring_50hz in a
-    real gateway's sockets, then let it run: the ticks of vehicle 1's telemetry it publishes, and
-    its counters."""
+def _telemetry_out(clock: str, reporting: int) -> tuple[list[TelemetryMsg], dict]:
+    """Queue ``BACKLOG`` reports from each of the first ``reporting`` vehicles of ring_50hz (vehicle
+    i at (3 i, 0.1 k) m at tick k) in a real gateway's sockets, then let it run: vehicle 1's
+    telemetry it publishes, and its counters."""
     scenario = load_scenario(RING_50HZ)
     ids = [a.id for a in scenario.agents]
     with contextlib.ExitStack() as stack:
@@ -56,27 +56,30 @@ def _ticks_out(clock: str, reporting: int) -> tuple[list[int], dict]:
         runner.start()
         stack.callback(runner.join, 10.0)
         stack.callback(gw.stop.set)
-        ticks: list[int] = []
+        out: list[TelemetryMsg] = []
         deadline, quiet_since = time.monotonic() + 10.0, time.monotonic()
         while time.monotonic() < deadline and time.monotonic() - quiet_since < 0.5:  # until 0.5 s without news
             while (sample := sub.handler.try_recv()) is not None:
-                ticks.append(decode_telemetry(bytes(sample.payload), ids[0], scenario.n, set(ids)).k)
+                out.append(decode_telemetry(bytes(sample.payload), ids[0], scenario.n, set(ids)))
                 quiet_since = time.monotonic()
             time.sleep(0.02)
         counts = dict(gw.counts)
     assert not runner.is_alive()
-    return ticks, counts
+    return out, counts
 
 
 @pytest.mark.timeout(60)
 def test_a_backlog_of_reports_goes_out_as_the_newest_only():
-    ticks, counts = _ticks_out("wallclock", reporting=1)
-    assert ticks == [BACKLOG - 1]
+    out, counts = _telemetry_out("wallclock", reporting=1)
+    assert [tel.k for tel in out] == [BACKLOG - 1]
     assert counts["telemetry_superseded"] == BACKLOG - 1 and counts["telemetry"] == 1
 
 
 @pytest.mark.timeout(60)
 def test_in_lockstep_every_report_goes_out():
-    ticks, counts = _ticks_out("lockstep", reporting=4)  # a tick goes out once every vehicle reported it
-    assert ticks == list(range(BACKLOG))
+    out, counts = _telemetry_out("lockstep", reporting=4)  # a tick goes out once every vehicle reported it
+    assert [tel.k for tel in out] == list(range(BACKLOG))
+    for tel in out:  # in reach: within twice the 4 m sensing radius of vehicle 1 at x = 3 m
+        assert list(tel.others.ids) == [2, 3]  # vehicle 4, 9 m away, is not
+        assert list(tel.others.x[:, 0]) == [6.0, 9.0] and list(tel.others.x[:, 1]) == pytest.approx([0.1 * tel.k] * 2)
     assert "telemetry_superseded" not in counts and counts["telemetry"] == 4 * BACKLOG
