@@ -61,14 +61,14 @@ def lateness_summary(lateness_s: list[float], period: float) -> dict[str, float 
     Returns
     -------
     dict
-        ``p50``, ``p99`` and ``max`` (ms), ``behind`` (the reports sent more than one period late)
-        and ``reports`` (all of them).
+        ``p50``, ``p99`` and ``max`` (ms), ``behind`` (the periods whose reports went out more than
+        one period late) and ``periods`` (all of them).
     """
     if not lateness_s:
         return None
     ms = np.asarray(lateness_s) * 1e3
     return {"p50": round(float(np.percentile(ms, 50)), 3), "p99": round(float(np.percentile(ms, 99)), 3),
-            "max": round(float(ms.max()), 3), "behind": int((ms > period * 1e3).sum()), "reports": int(ms.size)}
+            "max": round(float(ms.max()), 3), "behind": int((ms > period * 1e3).sum()), "periods": int(ms.size)}
 
 
 class VehicleServer:

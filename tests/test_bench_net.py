@@ -35,7 +35,7 @@ def _run(missed: float, cpu: float, p99: float) -> dict:
     return {"missed_pct": missed, "cpu_pct_per_agent": cpu, "rss_mb_per_agent": 82.0, "msgs_per_s": 600.0, "edges": 6,
             "gateway_cpu_pct": 10.0, "chain_latency_ms": {"p50": p99 / 2, "p99": p99}, "compute_ms": 10 * cpu,
             "min_distance_m": p99 / 10, "safety_radius_m": 0.5,
-            "plant_lateness_ms": {"p50": cpu / 2, "p99": cpu, "max": 2 * cpu, "behind": int(missed), "reports": 500}}
+            "plant_lateness_ms": {"p50": cpu / 2, "p99": cpu, "max": 2 * cpu, "behind": int(missed), "periods": 500}}
 
 
 @pytest.mark.timeout(10)

@@ -30,10 +30,10 @@ def test_an_overloaded_run_is_told_what_happened_and_what_to_change():
 
 @pytest.mark.timeout(10)
 def test_plant_lateness_is_summarised_in_milliseconds_with_the_reports_a_period_late():
-    lateness = [0.001] * 97 + [0.015, 0.021, 0.045]  # s; period 20 ms: two reports more than a period late
+    lateness = [0.001] * 97 + [0.015, 0.021, 0.045]  # s; period 20 ms: two periods' reports more than a period late
     late = lateness_summary(lateness, 0.02)
     assert late["p50"] == pytest.approx(1.0) and late["max"] == pytest.approx(45.0)
-    assert late["behind"] == 2 and late["reports"] == 100
+    assert late["behind"] == 2 and late["periods"] == 100
     assert 15.0 < late["p99"] < 45.0  # between the 99th and the 100th of 100 values
     assert lateness_summary([], 0.02) is None  # lockstep: no schedule to be late for
 
@@ -41,7 +41,7 @@ def test_plant_lateness_is_summarised_in_milliseconds_with_the_reports_a_period_
 @pytest.mark.timeout(10)
 def test_a_plant_that_fell_behind_real_time_is_named():
     assert plant_lag_warning(None, 20.0) is None
-    assert plant_lag_warning({"p50": 2.0, "p99": 15.0, "max": 19.0, "behind": 0, "reports": 500}, 20.0) is None
-    assert plant_lag_warning({"p50": 2.0, "p99": 15.0, "max": 41.0, "behind": 5, "reports": 500}, 20.0) is None  # 1 %
-    text = plant_lag_warning({"p50": 2.0, "p99": 25.0, "max": 41.0, "behind": 6, "reports": 500}, 20.0)
-    assert text is not None and "6 of its 500 reports" in text and "(20 ms)" in text and "max 41.0 ms" in text
+    assert plant_lag_warning({"p50": 2.0, "p99": 15.0, "max": 19.0, "behind": 0, "periods": 500}, 20.0) is None
+    assert plant_lag_warning({"p50": 2.0, "p99": 15.0, "max": 41.0, "behind": 5, "periods": 500}, 20.0) is None  # 1 %
+    text = plant_lag_warning({"p50": 2.0, "p99": 25.0, "max": 41.0, "behind": 6, "periods": 500}, 20.0)
+    assert text is not None and "reports of 6 of its 500 periods" in text and "(20 ms)" in text and "max 41.0 ms" in text

@@ -226,7 +226,7 @@ def test_wallclock_run_keeps_its_rate(tmp_path):
     missed = sum(net["missed_ticks"].values())
     assert ticks >= 4 * 190 and missed <= 0.05 * ticks
     late = net["plant_report_lateness_ms"]  # the plant's own account of keeping real time
-    assert 0 < late["p50"] <= late["p99"] <= late["max"] and 0 <= late["behind"] < late["reports"] == 200
+    assert 0 < late["p50"] <= late["p99"] <= late["max"] and 0 <= late["behind"] < late["periods"] == 200
 
 
 @pytest.mark.timeout(120)

@@ -37,15 +37,15 @@ def overload_warning(counters: Mapping[str, Any], agents: int, rate_hz: float) -
 
 
 def plant_lag_warning(lateness: Mapping[str, Any] | None, period_ms: float) -> str | None:
-    """The warning for a wall-clock run whose bundled plant sent more than ``MISSED_WARNING_PCT`` %
-    of its reports more than a period late (``lateness`` as :func:`sim_plant.server.lateness_summary`
+    """The warning for a wall-clock run whose bundled plant sent the reports of more than
+    ``MISSED_WARNING_PCT`` % of its periods more than a period late (``lateness`` as :func:`sim_plant.server.lateness_summary`
     gives it), else None.
 
     Such a report reaches the agents together with the next one, so every agent misses that tick
     at once: the host did not have the CPU to keep the simulated vehicles in real time either.
     """
-    if lateness is None or 100.0 * lateness["behind"] <= MISSED_WARNING_PCT * lateness["reports"]:
+    if lateness is None or 100.0 * lateness["behind"] <= MISSED_WARNING_PCT * lateness["periods"]:
         return None
-    return (f"warning: the bundled plant sent {lateness['behind']} of its {lateness['reports']} reports more than one control period "
-            f"({period_ms:g} ms) late (p99 {lateness['p99']:.1f} ms, max {lateness['max']:.1f} ms): it did not keep "
-            "real time on this host, and every agent missed those ticks at once")
+    return (f"warning: the bundled plant sent the reports of {lateness['behind']} of its {lateness['periods']} periods more "
+            f"than one control period ({period_ms:g} ms) late (p99 {lateness['p99']:.1f} ms, max {lateness['max']:.1f} ms): "
+            "it did not keep real time on this host, and every agent missed those ticks at once")
