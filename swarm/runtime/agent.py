@@ -223,7 +223,8 @@ class AgentNode:
 
     def _prune(self, k: int) -> None:
         """Every ``PRUNE_EVERY`` ticks forget old ticks, but keep each neighbour's newest state (a
-        dropped link reuses it)."""
+        dropped link reuses it). Called after tick k's messages are out, so that it is not on the
+        command's path (in a 32-agent run it cost up to 0.18 ms, at p99)."""
         if k - self.pruned_at < PRUNE_EVERY:
             return
         self.pruned_at = k
@@ -273,8 +274,8 @@ class AgentNode:
             self._drain()
             tel = self.telemetry[k]
             view = self._lockstep_view(k)
-            self._prune(k)
             self._step(k, tel, view)
+            self._prune(k)
 
     def _wallclock_view(self) -> dict[int, NeighbourData]:
         """Each neighbour's newest state, unless it was taken in longer than the age limit ago."""
@@ -311,8 +312,8 @@ class AgentNode:
                 end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
             tel = self.telemetry[k]
             view = self._wallclock_view()
-            self._prune(k)
             self._step(k, tel, view)
+            self._prune(k)
             done = k
 
     def stats(self) -> dict[str, Any]:
