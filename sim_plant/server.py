@@ -24,7 +24,6 @@ agent misses a tick at once.
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 import threading
@@ -40,6 +39,7 @@ from swarm.scenario import load_scenario
 from swarm.sim.safety_monitor import SafetyMonitor
 from sim_plant.integrator import integrate_held
 from sim_plant.telemetry import measure
+from sim_plant.truth import write_truth
 
 HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
@@ -236,7 +236,6 @@ def main(args: argparse.Namespace) -> int:
         return 1
     finally:
         if args.out:
-            Path(args.out).mkdir(parents=True, exist_ok=True)
-            (Path(args.out) / "plant.json").write_text(json.dumps(server.truth(), indent=1))
+            write_truth(Path(args.out), server.truth())
         server.close()
     return 0

@@ -272,8 +272,8 @@ def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> Te
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:
     """Validate an agent's final counters: names to counts (ints >= 0) or to maps of names to counts."""
     _, _, msg_id, counters = _record(payload, "stats", 4, sender)
-    entries = counters.items() if type(counters) is dict else None
-    if entries is None or not all(type(key) is str and (_is_count(v) or _is_counts(v)) for key, v in entries):
+    if type(counters) is not dict or not all(type(key) is str and (_is_count(v) or _is_counts(v))
+                                             for key, v in counters.items()):
         raise Rejected("bad_counters")
     return StatsMsg(msg_id, counters)
 

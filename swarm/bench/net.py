@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from sim_plant.truth import TRUTH_FILE, read_truth
 from swarm.bench.machine import compute_cpu_ms, machine_speed
 from swarm.runtime.launcher import run_swarm
 from swarm.runtime.overload import missed_pct
@@ -379,7 +380,9 @@ def scale_run(n_agents: int, duration: float, workdir: Path) -> dict[str, Any]:
     if status != 0:
         raise RuntimeError(f"N = {n_agents}: the run exited with status {status}: {_failure(run_dir)}")
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    plant = json.loads((run_dir / "plant.json").read_text())
+    plant = read_truth(run_dir)
+    if plant is None:
+        raise RuntimeError(f"N = {n_agents}: the plant wrote no {TRUTH_FILE}: {_failure(run_dir)}")
     received = sum(sum(by_source.values()) for by_source in metrics["messages_received"].values())
     window = plant["final_t"] - STEADY_MARGIN_S
     return {

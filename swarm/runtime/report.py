@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from sim_plant.truth import read_truth
 from swarm.assembly import Assembly, assemble
 from swarm.control.design import reference_equilibrium
 from swarm.metrics import compute_metrics
@@ -86,10 +87,9 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
 def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSeries]:
     """metrics.json of a run (the ``swarm sim`` schema plus the networked counters)."""
     series, stats = series_from_recording(asm, run_dir / "recording.msgpack")
-    truth_path = run_dir / "plant.json"
+    truth = read_truth(run_dir)
     ids = [str(i) for i in asm.ids]
-    if truth_path.exists():
-        truth = json.loads(truth_path.read_text())
+    if truth is not None:
         final_x = np.array([truth["final_x"][i] for i in ids])
         final_t = float(truth["final_t"])
         min_h = np.array([truth["min_h"][i] for i in ids]).reshape(len(ids), len(asm.barriers))
