@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -40,3 +43,30 @@ def lone_session() -> zenoh.Session:
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
     return zenoh.open(cfg)
+
+
+@pytest.fixture
+def nodes(tmp_path: Path) -> Iterator[Callable[..., subprocess.Popen]]:
+    """Start ``swarm`` node processes by hand (``start(*argv, prefix=())``, each logging to its own
+    file in tmp_path); every one still running at the end is terminated, and killed if it does not exit."""
+    procs: list[subprocess.Popen] = []
+
+    def start(*argv: str, prefix: tuple[str, ...] = ()) -> subprocess.Popen:
+        log = open(tmp_path / f"{argv[0]}-{len(procs)}.log", "wb")
+        proc = subprocess.Popen([*prefix, sys.executable, "-m", "swarm.cli", *argv], stdout=log, stderr=subprocess.STDOUT)
+        log.close()
+        procs.append(proc)
+        return proc
+
+    try:
+        yield start
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.terminate()
+        for proc in procs:
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()

@@ -159,12 +159,13 @@ def hostile_states(sender: int) -> list[bytes]:
 
 
 def hostile_telemetry(vid: int) -> list[bytes]:
-    def record(id=vid, ids=(), vectors=vec(0.0, 0.0, 0.0, 0.0)):  # x, velocity (n = 2), then the vehicles in reach
-        return msgpack.packb([SCHEMA_VERSION, "telemetry", id, 0, 0.0, ids if isinstance(ids, str) else list(ids), vectors])
+    def record(id=vid, k=0, ids=(), vectors=vec(0.0, 0.0, 0.0, 0.0)):  # x, velocity (n = 2), then the vehicles in reach
+        return msgpack.packb([SCHEMA_VERSION, "telemetry", id, k, 0.0, ids if isinstance(ids, str) else list(ids), vectors])
 
     other = vid % 4 + 1
     variants = [record(vectors=vec(1e308 * 10, 0.0, 0.0, 0.0)), record(id=vid + 1), record(ids=(99,), vectors=vec(*[0.0] * 8)),
-                record(ids=(other,), vectors=vec(0.0, 0.0, 0.0, 0.0, float("nan"), 0.0, 0.0, 0.0)), record(ids="many")]
+                record(ids=(other,), vectors=vec(0.0, 0.0, 0.0, 0.0, float("nan"), 0.0, 0.0, 0.0)), record(ids="many"),
+                record(k=10**9)]  # a tick from the far future must not become the agent's clock
     return list(HOSTILE.values()) + variants
 
 

@@ -4,7 +4,6 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -46,40 +45,24 @@ def two_hosts():
 
 
 @pytest.mark.timeout(180)
-def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, tmp_path):
+def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, nodes, tmp_path):
     a, b = two_hosts
     router = f"tcp/{A_ADDR}:7447"
     ports = "14561,14562,14563,14564"
     swarm = ["--swarm", "two_host"]
-    procs: list[subprocess.Popen] = []
 
     def start(ns: str, *argv: str) -> subprocess.Popen:
-        log = open(tmp_path / f"{ns}-{len(procs)}.log", "wb")
-        p = subprocess.Popen(["ip", "netns", "exec", ns, sys.executable, "-m", "swarm.cli", *argv],
-                             stdout=log, stderr=subprocess.STDOUT)
-        procs.append(p)
-        return p
+        return nodes(*argv, prefix=("ip", "netns", "exec", ns))
 
-    try:
-        start(a, "router", "--listen", router)
-        time.sleep(1.5)
-        plant = start(a, "plant", "--scenario", str(SCENARIO), *OVERRIDES, "--ports", ports, "--out", str(tmp_path))
-        start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports,
-              "--connect", router, "--listen", f"tcp/{A_ADDR}:0")
-        agents = [start(b, "agent", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--id", str(i),
-                        "--connect", router, "--listen", f"tcp/{B_ADDR}:0") for i in (1, 2, 3, 4)]
-        for p in [plant, *agents]:
-            assert p.wait(timeout=150) == 0, "\n".join(f.read_text(errors="replace")[-400:] for f in tmp_path.glob("*.log"))
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+    start(a, "router", "--listen", router)
+    time.sleep(1.5)
+    plant = start(a, "plant", "--scenario", str(SCENARIO), *OVERRIDES, "--ports", ports, "--out", str(tmp_path))
+    start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports,
+          "--connect", router, "--listen", f"tcp/{A_ADDR}:0")
+    agents = [start(b, "agent", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--id", str(i),
+                    "--connect", router, "--listen", f"tcp/{B_ADDR}:0") for i in (1, 2, 3, 4)]
+    for p in [plant, *agents]:
+        assert p.wait(timeout=150) == 0, "\n".join(f.read_text(errors="replace")[-400:] for f in tmp_path.glob("*.log"))
     truth = json.loads((tmp_path / "plant.json").read_text())
     sim = run_metrics("rates/ring_50hz", overrides=("simulation.duration=2",))
     for i in "1234":

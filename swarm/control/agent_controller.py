@@ -183,6 +183,11 @@ class AgentController:
         self.clipped_commands = 0
         self.projections = 0
 
+    def start_reference_at(self, x: np.ndarray) -> None:
+        """Put the reference state at the plant state x, shape (n,) (m): z(t) = x(t), as z0 = x(t0)
+        at the start, for a controller that takes over a flight in progress."""
+        self.z = np.array(x, dtype=float)
+
     def step(self, t: float, x: np.ndarray, neighbours: Mapping[int, NeighbourData],
              sensed: SensedAgents | None = None) -> ControlOutput:
         """Advance one control period.

@@ -15,7 +15,14 @@ Clocks:
     Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
     younger than ``network.age_limit`` (older data counts as a dropped link; the age runs from the
     tick at which the agent took the message in, at most one period after it arrived). Reports
-    that arrive while a step is still running are skipped and counted as missed ticks.
+    that arrive while a step is still running are skipped and counted as missed ticks. An agent
+    whose first report is not the flight's first joins a flight in progress (a restart): it has
+    queried its neighbours' latest states, and its reference model starts at the vehicle's
+    position, as z0 = x(t0) at the start.
+
+Ticks: a message older than the newest taken in from its source is ``stale``; one beyond
+:meth:`AgentNode._tick_limit` is ``future_tick`` - so that a forged tick can neither freeze the
+lockstep nor end a wall-clock flight.
 
 Fault injection: the scenario's scheduled link drops (``[[faults]] kind = "link_drop"``) are applied
 by the receiving agent - a neighbour's state produced while the link is down is discarded (counted
@@ -101,6 +108,7 @@ class AgentNode:
         self.newest: dict[int, int] = {j: -1 for j in self.neighbours}  # newest accepted tick of each neighbour
         self.telemetry: dict[int, TelemetryMsg] = {}
         self.latest_tick = -1
+        self.latest_taken = 0.0  # monotonic time (s) at which the telemetry of latest_tick came in
         self.pruned_at = 0
         self.received: Counter[int] = Counter()
         self.rejected: Counter[str] = Counter()
@@ -168,10 +176,22 @@ class AgentNode:
             while (sample := channel.try_recv()) is not None:
                 self._accept(handler, bytes(sample.payload), sender)
 
+    def _tick_limit(self) -> float:
+        """The latest tick a message may carry now (a forged tick must neither freeze the lockstep
+        nor end a flight): ``FUTURE_TICKS`` past this agent's newest telemetry, in wall clock plus
+        the periods since that came in (a gateway that fell behind forwards only its newest report,
+        so telemetry may jump ahead). Before any telemetry, a wall-clock agent may be joining a
+        flight in progress, and any tick of the flight goes."""
+        if self.clock == "lockstep":
+            return max(self.latest_tick, 0) + FUTURE_TICKS
+        if self.latest_tick < 0:
+            return self.ticks
+        return self.latest_tick + FUTURE_TICKS + (time.monotonic() - self.latest_taken) / self.period
+
     def _check_tick(self, k: int, newest: int) -> None:
-        """Reject ticks older than the newest accepted one from the same source, or too far ahead
-        of this agent's own telemetry (a forged tick must not freeze the lockstep)."""
-        if k > max(self.latest_tick, 0) + FUTURE_TICKS:
+        """Reject ticks older than the newest accepted one from the same source, or beyond
+        :meth:`_tick_limit`."""
+        if k > self._tick_limit():
             raise Rejected("future_tick")
         if k < newest:
             raise Rejected("stale")
@@ -191,10 +211,10 @@ class AgentNode:
 
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
         msg = decode_telemetry(payload, sender, self.n, self.vehicles)
-        if msg.k < self.latest_tick:
-            raise Rejected("stale")
+        self._check_tick(msg.k, self.latest_tick)
         self.telemetry[msg.k] = msg
         self.latest_tick = msg.k  # never lower: older ticks are rejected above
+        self.latest_taken = time.monotonic()
         self.counts["telemetry"] += 1
 
     def _on_query(self, query: zenoh.Query) -> None:
@@ -308,9 +328,11 @@ class AgentNode:
             self._drain()
             k = self.latest_tick
             self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
+            tel = self.telemetry[k]
             if end_at is None:
                 end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
-            tel = self.telemetry[k]
+                if k > 0:  # joining a flight in progress (a restart): z starts at the vehicle, as at t0
+                    self.ctrl.start_reference_at(tel.x)
             view = self._wallclock_view()
             self._step(k, tel, view)
             self._prune(k)
