@@ -6,7 +6,10 @@ One MAVLink link per vehicle. For each vehicle i the gateway
   when the swarm uses the inter-agent barrier, adds the other vehicles within reach of i from their
   telemetry of the same tick (the proximity sensing the barrier needs - agents read only their graph
   neighbours' state); in lockstep it then waits until every vehicle has reported the tick;
-- turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick;
+- turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick,
+  unless the tick is older than the newest command of that vehicle (``stale``) or more than
+  ``FUTURE_TICKS`` past its newest report (``future_tick``), or a velocity beyond float32, which
+  MAVLink carries (``out_of_range``);
 - in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
   zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T);
 - in wall-clock mode forwards only the newest of the reports waiting from a vehicle (the older
@@ -41,6 +44,8 @@ from swarm.wire import (Rejected, TelemetryMsg, alive_key, alive_of_key, command
                         telemetry_key)
 
 HEARTBEAT_PERIOD = 1.0
+FUTURE_TICKS = 2  # a command's tick may be this far past its vehicle's newest report
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # MAVLink setpoints are float32
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
 
 
@@ -80,6 +85,7 @@ class Gateway:
         self.velocities = np.zeros((len(self.ids), self.n))
         self.by_tick: dict[int, dict[int, TelemetryMsg]] = defaultdict(dict)
         self.last_command = {i: time.monotonic() for i in self.ids}
+        self.newest_command = {i: -1 for i in self.ids}  # tick of each vehicle's newest forwarded command
         self.zeroed = {i: False for i in self.ids}
         self.rejected: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()
@@ -108,9 +114,13 @@ class Gateway:
             if vid is None:
                 raise Rejected("unknown_vehicle")
             cmd = decode_command(bytes(sample.payload), vid, self.m)
+            if not (np.abs(cmd.u) <= FLOAT32_MAX).all():
+                raise Rejected("out_of_range")
+            self._check_tick(vid, cmd.k)
         except Rejected as err:
             self.rejected[err.reason] += 1
             return
+        self.newest_command[vid] = cmd.k
         self.last_command[vid] = time.monotonic()
         self.zeroed[vid] = False
         try:
@@ -119,6 +129,16 @@ class Gateway:
             self.counts["setpoint_send_failed"] += 1
             return
         self.counts["commands"] += 1
+
+    def _check_tick(self, vid: int, k: int) -> None:
+        """Reject a command for a tick older than the vehicle's newest command, or for one it has not
+        reported yet (a replayed command must not keep the age limit from acting, nor a forged one
+        reach the vehicle with a stamp MAVLink cannot carry)."""
+        latest = self.latest.get(vid)
+        if latest is None or k > latest.k + FUTURE_TICKS:
+            raise Rejected("future_tick")
+        if k < self.newest_command[vid]:
+            raise Rejected("stale")
 
     def _publish(self, tels: list[TelemetryMsg], positions: np.ndarray | None = None,
                  velocities: np.ndarray | None = None) -> None:

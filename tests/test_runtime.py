@@ -170,8 +170,13 @@ def hostile_telemetry(vid: int) -> list[bytes]:
 
 
 def hostile_commands(vid: int) -> list[bytes]:
-    return list(HOSTILE.values()) + [msgpack.packb([SCHEMA_VERSION, "cmd", vid, 0, 0.0, vec(1e9, float("inf"))]),
-                                     msgpack.packb([SCHEMA_VERSION, "cmd", vid + 1, 0, 0.0, vec(5.0, 5.0)])]
+    def record(id=vid, k=0, u=vec(5.0, 5.0)):
+        return msgpack.packb([SCHEMA_VERSION, "cmd", id, k, 0.0, u])
+
+    # an old tick replayed; a tick from the far future (a stamp beyond MAVLink's uint32 milliseconds); a
+    # finite velocity beyond MAVLink's float32
+    return list(HOSTILE.values()) + [record(u=vec(1e9, float("inf"))), record(id=vid + 1), record(k=0), record(k=10**9),
+                                     record(u=vec(1e300, 0.0))]
 
 
 @pytest.mark.timeout(240)
@@ -208,7 +213,9 @@ def test_hostile_messages_are_rejected_counted_and_change_nothing(tmp_path):
         assert expected in reasons, (expected, net["messages_rejected"])
     assert net["safe"]
     gateway_log = (tmp_path / "logs" / "gateway.log").read_text()
-    assert "rejected {" in gateway_log and "'id_mismatch'" in gateway_log and "'undecodable'" in gateway_log
+    assert "rejected {" in gateway_log
+    for reason in ("id_mismatch", "undecodable", "stale", "future_tick", "out_of_range"):
+        assert f"'{reason}'" in gateway_log, gateway_log
     sim = run_metrics("rates/ring_50hz", overrides=overrides)
     for i in "1234":  # every forged message was dropped: the run is the simulator's, to the bit
         assert np.allclose(net["final_positions"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
