@@ -1,7 +1,8 @@
 """``swarm plant``: the bundled plant served as MAVLink vehicles, one UDP endpoint per vehicle.
 
 Each vehicle sends HEARTBEAT (1 Hz) and LOCAL_POSITION_NED (float32 NED position and velocity,
-``time_boot_ms`` = its time) and accepts velocity-only SET_POSITION_TARGET_LOCAL_NED.
+``time_boot_ms`` = its time) and accepts velocity-only SET_POSITION_TARGET_LOCAL_NED (finite ones: a NaN
+or infinite component drops the setpoint, counted as ``bad_setpoints`` in plant.json).
 
 Two clocks:
 
@@ -101,6 +102,7 @@ class VehicleServer:
         self._last_heartbeat = -HEARTBEAT_PERIOD
         self._sent_at: dict[int, float] = {}
         self.chain_latency_s: list[float] = []
+        self.bad_setpoints = 0  # velocity setpoints with a NaN or infinite component, dropped
         self.report_lateness_s: list[float] = []
 
     def _heartbeats(self) -> None:
@@ -127,8 +129,12 @@ class VehicleServer:
         m = self.asm.scenario.m
         for vid, arrival, msg in self.poller.receive(timeout, passes=DRAIN_PASSES):
             if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
+                u = np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float)
+                if not np.isfinite(u).all():  # MAVLink floats can be NaN: it must not reach the integrator
+                    self.bad_setpoints += 1
+                    continue
                 stamp = int(msg.time_boot_ms)
-                got[vid] = (stamp, np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float))
+                got[vid] = (stamp, u)
                 if stamp in self._sent_at:  # telemetry out -> this vehicle's command in (kernel arrival time)
                     self.chain_latency_s.append(arrival - self._sent_at[stamp])
         return got
@@ -207,6 +213,7 @@ class VehicleServer:
             "min_h": {i: [float(v) for v in self.monitor.min_h[a]] for a, i in enumerate(ids)},
             "min_distance": float(self.monitor.min_distance) if np.isfinite(self.monitor.min_distance) else None,
             "bad_datagrams": sum(ep.bad_datagrams for ep in self.endpoints.values()),
+            "bad_setpoints": self.bad_setpoints,
             "chain_latency_ms": [round(v * 1e3, 4) for v in self.chain_latency_s],
             "report_lateness_ms": lateness_summary(self.report_lateness_s, self.period),
         }
