@@ -1,17 +1,19 @@
-"""The gateway in wall-clock mode forwards each vehicle's newest report, never a backlog in turn."""
+"""The gateway in wall-clock mode forwards each vehicle's newest report, never a backlog in turn, and
+commands zero velocity to a vehicle whose command is older than the age limit."""
 
 import contextlib
 import threading
 import time
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 import zenoh
 
 from gateway.bridge import Gateway, newest_reports
 from swarm.mavlink_udp import MavlinkUdp, three
 from swarm.scenario import load_scenario
-from swarm.wire import TelemetryMsg, decode_telemetry, telemetry_key
+from swarm.wire import CommandMsg, TelemetryMsg, command_key, decode_telemetry, encode_command, telemetry_key
 
 from conftest import SCENARIOS, lone_session
 
@@ -83,3 +85,37 @@ def test_in_lockstep_every_report_goes_out():
         assert list(tel.others.ids) == [2, 3]  # vehicle 4, 9 m away, is not
         assert list(tel.others.x[:, 0]) == [6.0, 9.0] and list(tel.others.x[:, 1]) == pytest.approx([0.1 * tel.k] * 2)
     assert "telemetry_superseded" not in counts and counts["telemetry"] == 4 * BACKLOG
+
+
+def _setpoints_of(vehicle: MavlinkUdp, seconds: float) -> list[tuple[int, tuple[float, float]]]:
+    """(time_boot_ms, (vx, vy)) of every velocity setpoint the vehicle receives within ``seconds``."""
+    out, deadline = [], time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        for msg in vehicle.receive():
+            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
+                out.append((int(msg.time_boot_ms), (msg.vx, msg.vy)))
+        time.sleep(0.01)
+    return out
+
+
+@pytest.mark.timeout(60)
+def test_a_vehicle_whose_command_is_older_than_the_age_limit_gets_zero_velocity():
+    scenario = load_scenario(RING_50HZ)
+    ids = [a.id for a in scenario.agents]
+    with contextlib.ExitStack() as stack:
+        vehicles = {i: stack.enter_context(contextlib.closing(MavlinkUdp(i, 1, bind=("127.0.0.1", 0)))) for i in ids}
+        session = stack.enter_context(lone_session())
+        gw = Gateway(session, "gw", RING_50HZ, [], [vehicles[i].port for i in ids], "wallclock", 0.2)
+        stack.callback(gw.close)
+        runner = threading.Thread(target=gw.run, daemon=True)
+        runner.start()
+        stack.callback(runner.join, 10.0)
+        stack.callback(gw.stop.set)
+        first = vehicles[1]
+        assert _setpoints_of(first, 1.0) == [(0, (0.0, 0.0))]  # no command yet: zero once the limit passed
+        first.peer = ("127.0.0.1", gw.links[1].port)
+        first.send(first.mav.local_position_ned_encode(3 * 20, *three([3.0, 0.0]), *three([0.0, 0.0])))
+        time.sleep(0.3)  # the gateway has the report of tick 3: a command of tick 3 goes to the vehicle
+        session.put(command_key("gw", 1), encode_command(CommandMsg(1, 3, 0.06, np.array([1.0, 0.5]))))
+        assert _setpoints_of(first, 1.0) == [(60, (1.0, 0.5)), (60, (0.0, 0.0))]  # then zero after 0.2 s
+        assert gw.counts["zeroed_stale_command"] == len(ids) + 1 and gw.counts["commands"] == 1
