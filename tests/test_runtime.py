@@ -242,13 +242,29 @@ def test_monitor_shows_a_live_swarm(tmp_path):
     proc = start_run(RING, tmp_path, "--set", "simulation.duration=60", "--quiet")
     router, pids = wait_started(proc)
     try:
-        mon = subprocess.run([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "paper_ring_adaptive_filter",
-                              "--connect", router, "--seconds", "4"], capture_output=True, text=True, timeout=60)
+        with zenoh.open(session_config("peer", [router])) as attacker:  # garbage on a state key: counted
+            garbage = attacker.declare_publisher(state_key("paper_ring_adaptive_filter", 3))
+            stop = threading.Event()
+
+            def forge() -> None:
+                while not stop.wait(0.1):
+                    garbage.put(HOSTILE["garbage"])
+
+            forger = threading.Thread(target=forge)
+            forger.start()
+            try:
+                mon = subprocess.run([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "paper_ring_adaptive_filter",
+                                      "--connect", router, "--seconds", "4"], capture_output=True, text=True, timeout=60)
+            finally:
+                stop.set()
+                forger.join(5)
+                garbage.undeclare()
     finally:
         proc.send_signal(signal.SIGINT)
         finish(proc, 60)
     assert mon.returncode == 0, mon.stderr
     assert "4 agents" in mon.stdout and "agent   3  tick" in mon.stdout
+    assert "4 agents, rejected {'undecodable': " in mon.stdout, mon.stdout
     row = next(line for line in mon.stdout.splitlines() if "agent   3  tick" in line)
     x = row.split("x [")[1].split("]")[0].split()
     assert len(x) == 2 and all(abs(float(v)) < 50.0 for v in x), row  # the position in metres (n = 2)
