@@ -12,6 +12,7 @@ One MAVLink link per vehicle. For each vehicle i the gateway
   MAVLink carries (``out_of_range``);
 - in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
   zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T);
+- drops (and counts as ``not_finite``) a report with a NaN or infinite position or velocity;
 - in wall-clock mode forwards only the newest of the reports waiting from a vehicle (the older
   ones are counted as ``telemetry_superseded``): when the gateway falls behind - a stall, an
   overloaded host - it catches up at once instead of sending every late report in turn (at 64
@@ -23,6 +24,7 @@ Malformed or mis-addressed commands are counted by reason and dropped.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -221,9 +223,19 @@ class Gateway:
             if missing:
                 time.sleep(0.05)
 
-    @staticmethod
-    def _reports(received: list[tuple[int, float, Any]]) -> list[tuple[int, Any]]:
-        return [(vid, msg) for vid, _, msg in received if msg.get_type() == "LOCAL_POSITION_NED"]
+    def _reports(self, received: list[tuple[int, float, Any]]) -> list[tuple[int, Any]]:
+        """(vehicle id, LOCAL_POSITION_NED) of ``received``; a report with a NaN or infinite position
+        or velocity is dropped and counted (``not_finite``), so it neither reaches an agent nor
+        supersedes a good one."""
+        out = []
+        for vid, _, msg in received:
+            if msg.get_type() != "LOCAL_POSITION_NED":
+                continue
+            if all(map(math.isfinite, (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz))):
+                out.append((vid, msg))
+            else:
+                self.rejected["not_finite"] += 1
+        return out
 
     def run(self) -> None:
         last_hb = -HEARTBEAT_PERIOD

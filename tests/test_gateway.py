@@ -33,10 +33,10 @@ def test_newest_report_of_each_vehicle_wins_in_the_order_vehicles_first_came():
     assert newest_reports([]) == ([], 0)
 
 
-def _telemetry_out(clock: str, reporting: int) -> tuple[list[TelemetryMsg], dict]:
+def _telemetry_out(clock: str, reporting: int, nan_tick: int | None = None) -> tuple[list[TelemetryMsg], dict]:
     """Queue ``BACKLOG`` reports from each of the first ``reporting`` vehicles of ring_50hz (vehicle
-    i at (3 i, 0.1 k) m at tick k) in a real gateway's sockets, then let it run: vehicle 1's
-    telemetry it publishes, and its counters."""
+    i at (3 i, 0.1 k) m at tick k, at NaN in tick ``nan_tick``) in a real gateway's sockets, then let
+    it run: vehicle 1's telemetry it publishes, and its counters and rejects."""
     scenario = load_scenario(RING_50HZ)
     ids = [a.id for a in scenario.agents]
     with contextlib.ExitStack() as stack:
@@ -52,7 +52,8 @@ def _telemetry_out(clock: str, reporting: int) -> tuple[list[TelemetryMsg], dict
         for i in ids[:reporting]:  # reports queue in the gateway's sockets before it reads
             vehicles[i].peer = ("127.0.0.1", gw.links[i].port)
             for k in range(BACKLOG):
-                vehicles[i].send(vehicles[i].mav.local_position_ned_encode(k * 20, *three([3.0 * i, 0.1 * k]), *three([0.0, 0.0])))
+                y = float("nan") if k == nan_tick else 0.1 * k
+                vehicles[i].send(vehicles[i].mav.local_position_ned_encode(k * 20, *three([3.0 * i, y]), *three([0.0, 0.0])))
         time.sleep(0.1)
         runner = threading.Thread(target=gw.run, daemon=True)
         runner.start()
@@ -65,7 +66,7 @@ def _telemetry_out(clock: str, reporting: int) -> tuple[list[TelemetryMsg], dict
                 out.append(decode_telemetry(bytes(sample.payload), ids[0], scenario.n, set(ids)))
                 quiet_since = time.monotonic()
             time.sleep(0.02)
-        counts = dict(gw.counts)
+        counts = {**gw.counts, **{f"rejected {reason}": n for reason, n in gw.rejected.items()}}
     assert not runner.is_alive()
     return out, counts
 
@@ -75,6 +76,13 @@ def test_a_backlog_of_reports_goes_out_as_the_newest_only():
     out, counts = _telemetry_out("wallclock", reporting=1)
     assert [tel.k for tel in out] == [BACKLOG - 1]
     assert counts["telemetry_superseded"] == BACKLOG - 1 and counts["telemetry"] == 1
+
+
+@pytest.mark.timeout(60)
+def test_a_report_at_nan_is_dropped_and_does_not_supersede_a_good_one():
+    out, counts = _telemetry_out("wallclock", reporting=1, nan_tick=BACKLOG - 1)
+    assert [tel.k for tel in out] == [BACKLOG - 2]
+    assert counts["rejected not_finite"] == 1 and counts["telemetry_superseded"] == BACKLOG - 2
 
 
 @pytest.mark.timeout(60)
