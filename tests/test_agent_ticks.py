@@ -1,8 +1,6 @@
 """Which ticks an agent takes in: none older than the newest from the same source, none beyond
 the limit that keeps a forged tick from freezing a lockstep run or ending a wall-clock flight."""
 
-import time
-
 import numpy as np
 import pytest
 
@@ -60,13 +58,14 @@ def test_lockstep_takes_only_the_next_ticks(node_of):
 
 
 @pytest.mark.timeout(60)
-def test_wallclock_takes_a_late_join_and_a_catch_up_but_not_a_forged_jump(node_of):
+def test_wallclock_takes_a_late_join_and_a_catch_up_but_not_a_tick_past_the_flight(node_of):
     node = node_of("wallclock")
     assert take(node, telemetry(node.ticks + 1)) == "future_tick"  # beyond the flight
     assert take(node, state(4, 600), 4) == "taken"  # a late joiner's query: neighbours are well into the flight
     assert take(node, telemetry(600)) == "taken"
     assert take(node, telemetry(10**9)) == "future_tick"  # would end the flight at once
     assert take(node, telemetry(599)) == "stale"
-    time.sleep(10 * node.period)  # a gateway that fell behind forwards its newest report: ticks jump
-    assert take(node, telemetry(600 + 10)) == "taken"
-    assert take(node, telemetry(610 + FUTURE_TICKS + 5)) == "future_tick"  # the wall clock has not come so far
+    # a gateway that fell behind forwards its newest report: ticks jump, however soon after the last one
+    assert take(node, telemetry(640)) == "taken"
+    assert take(node, state(4, 640 + FUTURE_TICKS + 1), 4) == "future_tick"  # states stay near the agent's own tick
+    assert take(node, telemetry(node.ticks)) == "taken"  # the plant's last report

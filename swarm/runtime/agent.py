@@ -21,8 +21,10 @@ Clocks:
     position, as z0 = x(t0) at the start.
 
 Ticks: a message older than the newest taken in from its source is ``stale``; one beyond
-:meth:`AgentNode._tick_limit` is ``future_tick`` - so that a forged tick can neither freeze the
-lockstep nor end a wall-clock flight.
+:meth:`AgentNode._state_limit` or :meth:`AgentNode._telemetry_limit` is ``future_tick`` - so that a
+forged tick can neither freeze the lockstep nor take a wall-clock agent past its flight. (A forged
+wall-clock tick inside the flight looks like a gateway's catch-up; only authenticated sessions keep
+it out.)
 
 Fault injection: the scenario's scheduled link drops (``[[faults]] kind = "link_drop"``) are applied
 by the receiving agent - a neighbour's state produced while the link is down is discarded (counted
@@ -108,7 +110,6 @@ class AgentNode:
         self.newest: dict[int, int] = {j: -1 for j in self.neighbours}  # newest accepted tick of each neighbour
         self.telemetry: dict[int, TelemetryMsg] = {}
         self.latest_tick = -1
-        self.latest_taken = 0.0  # monotonic time (s) at which the telemetry of latest_tick came in
         self.pruned_at = 0
         self.received: Counter[int] = Counter()
         self.rejected: Counter[str] = Counter()
@@ -176,22 +177,27 @@ class AgentNode:
             while (sample := channel.try_recv()) is not None:
                 self._accept(handler, bytes(sample.payload), sender)
 
-    def _tick_limit(self) -> float:
-        """The latest tick a message may carry now (a forged tick must neither freeze the lockstep
-        nor end a flight): ``FUTURE_TICKS`` past this agent's newest telemetry, in wall clock plus
-        the periods since that came in (a gateway that fell behind forwards only its newest report,
-        so telemetry may jump ahead). Before any telemetry, a wall-clock agent may be joining a
-        flight in progress, and any tick of the flight goes."""
-        if self.clock == "lockstep":
-            return max(self.latest_tick, 0) + FUTURE_TICKS
-        if self.latest_tick < 0:
+    def _state_limit(self) -> int:
+        """The latest tick a neighbour's state may carry: ``FUTURE_TICKS`` past this agent's newest
+        telemetry; before any telemetry in wall clock, any tick of the flight (the agent may be
+        joining a flight in progress, and its neighbours are well into it)."""
+        if self.clock == "wallclock" and self.latest_tick < 0:
             return self.ticks
-        return self.latest_tick + FUTURE_TICKS + (time.monotonic() - self.latest_taken) / self.period
+        return max(self.latest_tick, 0) + FUTURE_TICKS
 
-    def _check_tick(self, k: int, newest: int) -> None:
-        """Reject ticks older than the newest accepted one from the same source, or beyond
-        :meth:`_tick_limit`."""
-        if k > self._tick_limit():
+    def _telemetry_limit(self) -> int:
+        """The latest tick the vehicle's telemetry may carry: in lockstep ``FUTURE_TICKS`` past the
+        newest (the plant reports tick by tick); in wall clock the flight's last, as a gateway that
+        fell behind forwards only its newest report and so telemetry may jump ahead by any number
+        of ticks (a limit from the agent's own clock rejected such jumps for good at 64 agents)."""
+        if self.clock == "wallclock":
+            return self.ticks
+        return max(self.latest_tick, 0) + FUTURE_TICKS
+
+    @staticmethod
+    def _check_tick(k: int, newest: int, limit: int) -> None:
+        """Reject ticks older than the newest accepted one from the same source, or beyond ``limit``."""
+        if k > limit:
             raise Rejected("future_tick")
         if k < newest:
             raise Rejected("stale")
@@ -202,7 +208,7 @@ class AgentNode:
             self.counts["fault_dropped"] += 1
             return
         known = self.states[sender]
-        self._check_tick(msg.k, self.newest[sender])
+        self._check_tick(msg.k, self.newest[sender], self._state_limit())
         if msg.k in known:
             raise Rejected("duplicate")
         known[msg.k] = (time.monotonic(), msg)
@@ -211,10 +217,9 @@ class AgentNode:
 
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
         msg = decode_telemetry(payload, sender, self.n, self.vehicles)
-        self._check_tick(msg.k, self.latest_tick)
+        self._check_tick(msg.k, self.latest_tick, self._telemetry_limit())
         self.telemetry[msg.k] = msg
         self.latest_tick = msg.k  # never lower: older ticks are rejected above
-        self.latest_taken = time.monotonic()
         self.counts["telemetry"] += 1
 
     def _on_query(self, query: zenoh.Query) -> None:
