@@ -7,9 +7,10 @@ One MAVLink link per vehicle. For each vehicle i the gateway
   telemetry of the same tick (the proximity sensing the barrier needs - agents read only their graph
   neighbours' state); in lockstep it then waits until every vehicle has reported the tick;
 - turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick,
-  unless the tick is older than the newest command of that vehicle (``stale``) or more than
-  ``FUTURE_TICKS`` past its newest report (``future_tick``), or a velocity beyond float32, which
-  MAVLink carries (``out_of_range``);
+  unless the tick is older than the newest command of that vehicle (``stale``: a replay must not
+  keep the age limit from acting) or more than ``FUTURE_TICKS`` past its newest report
+  (``future_tick``: nor may a forged tick reach the vehicle with a stamp MAVLink cannot carry), or
+  the velocity is beyond float32, which MAVLink carries (``out_of_range``);
 - in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
   zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T);
 - drops (and counts as ``not_finite``) a report with a NaN or infinite position or velocity;
@@ -42,11 +43,10 @@ from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
-from swarm.wire import (Rejected, TelemetryMsg, alive_key, alive_of_key, command_key, decode_command, encode_telemetry,
-                        telemetry_key)
+from swarm.wire import (FUTURE_TICKS, Rejected, TelemetryMsg, alive_key, alive_of_key, check_tick, command_key,
+                        decode_command, encode_telemetry, telemetry_key)
 
 HEARTBEAT_PERIOD = 1.0
-FUTURE_TICKS = 2  # a command's tick may be this far past its vehicle's newest report
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # MAVLink setpoints are float32
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
 
@@ -118,7 +118,8 @@ class Gateway:
             cmd = decode_command(bytes(sample.payload), vid, self.m)
             if not (np.abs(cmd.u) <= FLOAT32_MAX).all():
                 raise Rejected("out_of_range")
-            self._check_tick(vid, cmd.k)
+            latest = self.latest.get(vid)  # a command's tick may be FUTURE_TICKS past its vehicle's newest report
+            check_tick(cmd.k, self.newest_command[vid], -1 if latest is None else latest.k + FUTURE_TICKS)
         except Rejected as err:
             self.rejected[err.reason] += 1
             return
@@ -131,16 +132,6 @@ class Gateway:
             self.counts["setpoint_send_failed"] += 1
             return
         self.counts["commands"] += 1
-
-    def _check_tick(self, vid: int, k: int) -> None:
-        """Reject a command for a tick older than the vehicle's newest command, or for one it has not
-        reported yet (a replayed command must not keep the age limit from acting, nor a forged one
-        reach the vehicle with a stamp MAVLink cannot carry)."""
-        latest = self.latest.get(vid)
-        if latest is None or k > latest.k + FUTURE_TICKS:
-            raise Rejected("future_tick")
-        if k < self.newest_command[vid]:
-            raise Rejected("stale")
 
     def _publish(self, tels: list[TelemetryMsg], positions: np.ndarray | None = None,
                  velocities: np.ndarray | None = None) -> None:

@@ -49,6 +49,7 @@ from swarm.control.sensed import SensedAgents
 SCHEMA_VERSION = 3
 MAX_PAYLOAD = 65536
 MAX_OTHERS = 256
+FUTURE_TICKS = 2  # how far past the receiver's newest reference tick a message's tick may be
 
 
 class Rejected(ValueError):
@@ -194,6 +195,16 @@ def _record(payload: bytes, kind: str, length: int, sender: int) -> list[Any]:
     if msg_id != sender:
         raise Rejected("id_mismatch")
     return doc
+
+
+def check_tick(k: int, newest: int, limit: int) -> None:
+    """Reject tick k of a message that is older than the newest taken in from the same source
+    (``stale``: a replay) or beyond ``limit`` (``future_tick``: a forged tick that would make every
+    real one look stale)."""
+    if k > limit:
+        raise Rejected("future_tick")
+    if k < newest:
+        raise Rejected("stale")
 
 
 def _tick(val: Any) -> int:

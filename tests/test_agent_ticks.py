@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from swarm.control.sensed import SensedAgents
-from swarm.runtime.agent import FUTURE_TICKS, AgentNode
+from swarm.runtime.agent import AgentNode
 from swarm.scenario import load_scenario
-from swarm.wire import StateMsg, TelemetryMsg, encode_state, encode_telemetry
+from swarm.wire import FUTURE_TICKS, StateMsg, TelemetryMsg, encode_state, encode_telemetry
 
 from conftest import SCENARIOS, lone_session
 

@@ -8,8 +8,8 @@ import pytest
 
 from swarm.control.sensed import SensedAgents
 from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, agent_of_key, alive_of_key,
-                        decode_command, decode_state, decode_stats, decode_telemetry, encode_command, encode_state,
-                        encode_stats, encode_telemetry, observe_state)
+                        check_tick, decode_command, decode_state, decode_stats, decode_telemetry, encode_command,
+                        encode_state, encode_stats, encode_telemetry, observe_state)
 
 STATE_FIELDS = ("v", "kind", "id", "k", "t", "status", "n", "vectors")
 
@@ -154,3 +154,12 @@ def test_the_observer_reads_x_and_z_of_any_size_and_rejects_what_cannot_hold_the
                             (state(t=math.nan), "bad_t"), (state(status=3), "bad_status"), (state(id=3), "id_mismatch")):
         with pytest.raises(Rejected, match=reason):
             observe_state(payload, 2)
+
+
+def test_check_tick_rejects_a_replay_and_a_tick_past_the_limit():
+    check_tick(5, 5, 7)  # the newest again, or up to the limit, is taken
+    check_tick(7, 5, 7)
+    for k, reason in ((4, "stale"), (8, "future_tick")):
+        with pytest.raises(Rejected) as err:
+            check_tick(k, 5, 7)
+        assert err.value.reason == reason

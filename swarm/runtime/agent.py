@@ -54,14 +54,13 @@ from swarm.runtime.scheduling import use_batch_scheduling
 from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import Scenario, load_scenario
 from swarm.sim.timeseries import STATUS_CODES
-from swarm.wire import (CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, command_key, decode_state,
-                        decode_telemetry, encode_command, encode_state, encode_stats, encode_telemetry, state_key, stats_key,
-                        telemetry_key)
+from swarm.wire import (FUTURE_TICKS, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, check_tick,
+                        command_key, decode_state, decode_telemetry, encode_command, encode_state, encode_stats,
+                        encode_telemetry, state_key, stats_key, telemetry_key)
 
 WAIT_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 END_GRACE = 1.0
-FUTURE_TICKS = 2
 CHANNEL_CAPACITY = 256
 PRUNE_EVERY = 25  # ticks between clean-ups of old neighbour states and telemetry
 WARM_UP_STEPS = 5
@@ -183,6 +182,10 @@ class AgentNode:
         joining a flight in progress, and its neighbours are well into it)."""
         if self.clock == "wallclock" and self.latest_tick < 0:
             return self.ticks
+        return self._next_ticks()
+
+    def _next_ticks(self) -> int:
+        """``FUTURE_TICKS`` past this agent's newest telemetry (tick 0 before any)."""
         return max(self.latest_tick, 0) + FUTURE_TICKS
 
     def _telemetry_limit(self) -> int:
@@ -190,17 +193,7 @@ class AgentNode:
         newest (the plant reports tick by tick); in wall clock the flight's last, as a gateway that
         fell behind forwards only its newest report and so telemetry may jump ahead by any number
         of ticks (a limit from the agent's own clock rejected such jumps for good at 64 agents)."""
-        if self.clock == "wallclock":
-            return self.ticks
-        return max(self.latest_tick, 0) + FUTURE_TICKS
-
-    @staticmethod
-    def _check_tick(k: int, newest: int, limit: int) -> None:
-        """Reject ticks older than the newest accepted one from the same source, or beyond ``limit``."""
-        if k > limit:
-            raise Rejected("future_tick")
-        if k < newest:
-            raise Rejected("stale")
+        return self.ticks if self.clock == "wallclock" else self._next_ticks()
 
     def _on_state(self, payload: bytes, sender: int) -> None:
         msg = decode_state(payload, sender, self.n, self.m, self.q)
@@ -208,7 +201,7 @@ class AgentNode:
             self.counts["fault_dropped"] += 1
             return
         known = self.states[sender]
-        self._check_tick(msg.k, self.newest[sender], self._state_limit())
+        check_tick(msg.k, self.newest[sender], self._state_limit())
         if msg.k in known:
             raise Rejected("duplicate")
         known[msg.k] = (time.monotonic(), msg)
@@ -217,7 +210,7 @@ class AgentNode:
 
     def _on_telemetry(self, payload: bytes, sender: int) -> None:
         msg = decode_telemetry(payload, sender, self.n, self.vehicles)
-        self._check_tick(msg.k, self.latest_tick, self._telemetry_limit())
+        check_tick(msg.k, self.latest_tick, self._telemetry_limit())
         self.telemetry[msg.k] = msg
         self.latest_tick = msg.k  # never lower: older ticks are rejected above
         self.counts["telemetry"] += 1
