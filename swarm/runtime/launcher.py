@@ -22,7 +22,6 @@ from typing import Callable
 import numpy as np
 import zenoh
 
-from sim_plant.truth import read_truth
 from swarm.assembly import assemble
 from swarm.recording import RECORDED_KINDS, Recorder
 from swarm.runtime.agent import lockstep_problems
@@ -193,10 +192,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
         print(json.dumps({k: metrics[k] for k in keys}, indent=2))
         print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
-    truth = read_truth(run_dir)
-    lateness = None if truth is None else truth.get("report_lateness_ms")
     for warning in (overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period),
-                    plant_lag_warning(lateness, scenario.control_period * 1e3)):
+                    plant_lag_warning(metrics["plant_report_lateness_ms"], scenario.control_period * 1e3)):
         if warning is not None:
             print(warning, file=sys.stderr, flush=True)
     return status

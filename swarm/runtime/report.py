@@ -94,9 +94,7 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
         final_t = float(truth["final_t"])
         min_h = np.array([truth["min_h"][i] for i in ids]).reshape(len(ids), len(asm.barriers))
         min_distance = np.inf if truth["min_distance"] is None else float(truth["min_distance"])
-        lateness = truth.get("report_lateness_ms")
     else:
-        lateness = None
         final_x, final_t = series.x[-1], float(series.t[-1])
         min_h = series.h.min(axis=0) if len(series.t) else np.zeros((len(ids), len(asm.barriers)))
         pairs = np.triu_indices(len(ids), 1)
@@ -112,7 +110,7 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     )
     metrics["scenario"] = s.name
     metrics["law"] = s.controller.law
-    metrics["plant_report_lateness_ms"] = lateness  # wall clock only (sim_plant.server.lateness_summary)
+    metrics["plant_report_lateness_ms"] = plant_lateness(truth)
     metrics.update(network_counters(asm, stats))
     return metrics, series
 
@@ -133,11 +131,19 @@ def network_counters(asm: Assembly, stats: dict[int, dict[str, Any]]) -> dict[st
     }
 
 
+def plant_lateness(truth: dict[str, Any] | None) -> dict[str, Any] | None:
+    """How late the bundled plant's reports went out (:func:`sim_plant.server.lateness_summary`);
+    None in lockstep or without the bundled plant (``truth`` None)."""
+    return None if truth is None else truth.get("report_lateness_ms")
+
+
 def write_counters(run_dir: Path) -> dict[str, Any]:
-    """metrics.json with the networked counters only (a run recorded without its data messages)."""
+    """metrics.json with the networked counters only (a run recorded without its data messages) and
+    the plant's report lateness."""
     asm = assemble(load_run_scenario(run_dir))
     _, stats = series_from_recording(asm, run_dir / "recording.msgpack")
     counters = network_counters(asm, stats)
+    counters["plant_report_lateness_ms"] = plant_lateness(read_truth(run_dir))
     (run_dir / "metrics.json").write_text(json.dumps(counters, indent=2) + "\n")
     return counters
 
