@@ -24,10 +24,7 @@ Malformed or mis-addressed commands are counted by reason and dropped.
 
 from __future__ import annotations
 
-import argparse
 import math
-import signal
-import sys
 import threading
 import time
 from collections import Counter, defaultdict
@@ -39,8 +36,6 @@ import zenoh
 from swarm.assembly import agents_in_order
 from swarm.control.sensed import SensedAgents
 from swarm.mavlink_udp import DRAIN_PASSES, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
-from swarm.runtime.heap import freeze_startup_objects
-from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
 from swarm.wire import (FUTURE_TICKS, Rejected, TelemetryMsg, alive_key, alive_of_key, check_tick, command_key,
@@ -67,6 +62,7 @@ class Gateway:
     def __init__(self, session: zenoh.Session, swarm: str, scenario_path, overrides: list[str], ports: list[int],
                  clock: str, command_age_limit: float):
         s = load_scenario(scenario_path, overrides)
+        self.scenario = s
         self.session = session
         self.swarm = swarm
         self.ids = tuple(a.id for a in agents_in_order(s))
@@ -255,24 +251,3 @@ class Gateway:
         self.token.undeclare()
         for link in self.links.values():
             link.close()
-
-
-def main(args: argparse.Namespace) -> int:
-    ports = [int(p) for p in args.ports.split(",")]
-    use_compact_runtime()
-    with zenoh.open(config_from_args(args)) as session:
-        gw = Gateway(session, args.swarm, args.scenario, args.overrides, ports, args.clock, args.command_age_limit)
-        freeze_startup_objects()
-        signal.signal(signal.SIGTERM, lambda *_: gw.stop.set())
-        signal.signal(signal.SIGINT, lambda *_: gw.stop.set())
-        print(f"gateway bridging {len(ports)} vehicles ({args.clock})", flush=True)
-        try:
-            gw.wait_for_agents(args.startup_timeout)
-            gw.run()
-        except TimeoutError as err:
-            print(f"swarm gateway: {err}", file=sys.stderr, flush=True)
-            return 1
-        finally:
-            gw.close()
-            print(f"gateway: {dict(gw.counts)} rejected {dict(gw.rejected)}", file=sys.stderr, flush=True)
-    return 0

@@ -24,23 +24,16 @@ agent misses a tick at once.
 
 from __future__ import annotations
 
-import argparse
-import signal
-import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 
-from swarm.assembly import Assembly, assemble
+from swarm.assembly import Assembly
 from swarm.mavlink_udp import DRAIN_PASSES, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat, three
-from swarm.runtime.heap import freeze_startup_objects
-from swarm.scenario import load_scenario
 from swarm.sim.safety_monitor import SafetyMonitor
 from sim_plant.integrator import integrate_held
 from sim_plant.telemetry import measure
-from sim_plant.truth import write_truth
 
 HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
@@ -88,7 +81,7 @@ class VehicleServer:
         self.dt = s.simulation.dt
         self.substeps = int(round(self.period / self.dt))
         self.ticks = int(round(s.simulation.duration / self.period))
-        self.endpoints = {i: MavlinkUdp(i, 1, bind=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
+        self.endpoints = {i: self._open_endpoint(i, p) for i, p in zip(self.ids, ports)}
         self.poller = EndpointPoller(self.endpoints)
         self.state = asm.plant.initial_state(asm.x0)
         self.x = asm.plant.measured(self.state).copy()
@@ -104,6 +97,10 @@ class VehicleServer:
         self.chain_latency_s: list[float] = []
         self.bad_setpoints = 0  # velocity setpoints with a NaN or infinite component, dropped
         self.report_lateness_s: list[float] = []
+
+    def _open_endpoint(self, vid: int, port: int) -> MavlinkUdp:
+        """Vehicle vid's endpoint, bound to ``port`` on loopback (answers the first sender it hears)."""
+        return MavlinkUdp(vid, 1, bind=("127.0.0.1", port))
 
     def _heartbeats(self) -> None:
         now = time.monotonic()
@@ -222,27 +219,3 @@ class VehicleServer:
         self.poller.close()
         for ep in self.endpoints.values():
             ep.close()
-
-
-def main(args: argparse.Namespace) -> int:
-    """Serve the plant of ``args.scenario`` until its duration, then write plant.json."""
-    asm = assemble(load_scenario(args.scenario, args.overrides))
-    ports = [int(p) for p in args.ports.split(",")]
-    if len(ports) != len(asm.ids):
-        print(f"swarm plant: --ports needs {len(asm.ids)} ports, got {len(ports)}", file=sys.stderr)
-        return 2
-    server = VehicleServer(asm, ports)
-    freeze_startup_objects()
-    signal.signal(signal.SIGTERM, lambda *_: server.stop.set())
-    signal.signal(signal.SIGINT, lambda *_: server.stop.set())
-    print(f"plant serving {len(ports)} vehicles on udp 127.0.0.1:{ports[0]}..{ports[-1]} ({args.clock})", flush=True)
-    try:
-        (server.run_lockstep if args.clock == "lockstep" else server.run_wallclock)()
-    except TimeoutError as err:
-        print(f"swarm plant: {err}", file=sys.stderr)
-        return 1
-    finally:
-        if args.out:
-            write_truth(Path(args.out), server.truth())
-        server.close()
-    return 0

@@ -16,6 +16,26 @@ from swarm.recording import RecordingError
 from swarm.scenario import ScenarioError, load_scenario
 
 
+RUN_DESCRIPTION = """\
+The networked run: a Zenoh router, the vehicles, the MAVLink gateway and one OS process per agent.
+
+What flies is the scenario's [vehicles] table (docs/vehicles.md):
+  backend = "plant"            the bundled plant (the paper's, no flight modes; lockstep or wall clock),
+                               or with autopilot = "ardupilot" / "px4" behind emulated autopilots
+  backend = "ardupilot-sitl"   one ArduCopter SITL per vehicle, started here (ARDUCOPTER = the binary,
+                               with copter.parm beside it; or vehicles.binary)
+  backend = "px4-sitl"         one PX4 SITL (SIH) per vehicle, started here (PX4_SITL = the folder with
+                               bin/px4 and etc/, e.g. PX4's build/px4_sitl_default)
+  backend = "mavlink"          your own vehicles, real or SITL: agents[k].vehicle.link is a pymavlink
+                               connection string (tcp:HOST:PORT, udpin:HOST:PORT, /dev/ttyUSB0,57600)
+Flown vehicles connect, wait for their estimator, enter GUIDED / OFFBOARD, arm, take off to their
+altitude, fly the formation once all are airborne and land at the end or on Ctrl-C.
+
+  swarm run deploy/scenarios/sitl/copter_4.toml       4 ArduCopter SITL, scenario to landing
+  swarm run deploy/scenarios/sitl/px4_4.toml          4 PX4 SITL
+"""
+
+
 def _add_scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -156,11 +176,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_args(p)
     p.set_defaults(func=_cmd_design)
 
-    p = sub.add_parser("run", help="networked run: router, plant, gateway and one process per agent")
+    p = sub.add_parser("run", help="networked run: router, vehicles, gateway and one process per agent",
+                       formatter_class=argparse.RawDescriptionHelpFormatter, description=RUN_DESCRIPTION)
     _add_scenario_args(p)
     p.add_argument("--out", type=Path, help="output directory (default runs/<scenario name>-net)")
-    p.add_argument("--clock", choices=["lockstep", "wallclock"], default="lockstep",
-                   help="lockstep: simulated time, deterministic, matches swarm sim; wallclock: real time")
+    p.add_argument("--clock", choices=["lockstep", "wallclock"],
+                   help="lockstep: simulated time, deterministic, matches swarm sim; wallclock: real time (default: "
+                        "lockstep on the paper's bundled plant, wallclock for vehicles flown through an autopilot)")
     p.add_argument("--mode", choices=MODES, default="auto",
                    help="Zenoh mode of gateway and agents: peer (direct links, lowest latency), client (one link "
                         "each, through the router: least work per process); auto: peer up to "
@@ -181,15 +203,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_node_args(p, session=False)
     p.add_argument("--ports", required=True, help="comma-separated UDP ports on 127.0.0.1, one per vehicle in id order")
     p.add_argument("--out", type=Path, help="directory for plant.json (truth at the end)")
-    p.set_defaults(func=_node("sim_plant.server"))
+    p.set_defaults(func=_node("sim_plant.main"))
 
     p = sub.add_parser("gateway", help="Zenoh <-> MAVLink bridge for every vehicle of a scenario")
     _add_node_args(p)
-    p.add_argument("--ports", required=True, help="comma-separated UDP ports of the vehicles, in id order")
-    p.add_argument("--command-age-limit", type=float, default=0.5,
-                   help="wall clock: zero velocity when a vehicle's last command is older (s)")
+    p.add_argument("--ports", help="the bundled plant: comma-separated UDP ports of the vehicles, in id order")
+    p.add_argument("--links", help="vehicles flown through an autopilot: comma-separated pymavlink connection strings "
+                                   "in id order (default: the scenario's agents[k].vehicle.link)")
+    p.add_argument("--command-age-limit", type=float,
+                   help="wall clock: zero velocity when a vehicle's last command is older (s; default "
+                        "vehicles.command_age_limit of the scenario, 0.5 s unless it says otherwise)")
     p.add_argument("--startup-timeout", type=float, default=170.0, help="wait this long for every agent (s)")
-    p.set_defaults(func=_node("gateway.bridge"))
+    p.set_defaults(func=_node("gateway.main"))
 
     p = sub.add_parser("router", help="a Zenoh router (Python); deploy/zenoh/router.json5 also suits zenohd")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT")

@@ -32,18 +32,22 @@ class MavlinkUdp:
     ----------
     system_id, component_id : int
     bind : (host, port), optional
-        Listen here (a vehicle); the peer address is learnt from the first datagram received.
+        Listen here (a vehicle); the peer address is learnt from the datagrams received.
     peer : (host, port), optional
         Send here (a ground station or gateway).
+    follow_sender : bool
+        Send to the address the latest datagram came from, as an autopilot answers its ground
+        station's link (so a restarted gateway on a new port is heard); otherwise to the first one.
     """
 
     def __init__(self, system_id: int, component_id: int, bind: tuple[str, int] | None = None,
-                 peer: tuple[str, int] | None = None):
+                 peer: tuple[str, int] | None = None, follow_sender: bool = False):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(bind or ("127.0.0.1", 0))
         self.sock.setblocking(False)
         self.sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
         self.peer = peer
+        self.follow_sender = follow_sender
         self.mav = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self.parser = mavlink.MAVLink(None)
         self.parser.robust_parsing = True
@@ -78,22 +82,31 @@ class MavlinkUdp:
             except BlockingIOError:
                 return out
             arrival = _arrival_time(ancillary)
-            if self.peer is None:
+            if self.peer is None or self.follow_sender:
                 self.peer = addr
-            try:
-                msgs = self.parser.parse_buffer(data) or []
-            except Exception:
-                self.bad_datagrams += 1
-                continue
-            for msg in msgs:
-                if msg.get_type() == "BAD_DATA":
-                    self.bad_datagrams += 1
-                else:
-                    out.append((arrival, msg))
+            msgs, bad = parse_datagram(self.parser, data)
+            self.bad_datagrams += bad
+            out.extend((arrival, msg) for msg in msgs)
         return out
 
     def close(self) -> None:
         self.sock.close()
+
+
+def parse_datagram(parser: Any, data: bytes) -> tuple[list[Any], int]:
+    """The valid messages of one datagram and how many bad frames it held (never raises).
+
+    A datagram carries whole frames, so the parser starts afresh on each: a frame cut short by a
+    garbage datagram must not swallow the next datagram's bytes.
+    """
+    parser.buf, parser.buf_index, parser.have_prefix_error = bytearray(), 0, False
+    parser.expected_length = mavlink.HEADER_LEN_V1 + 2
+    try:
+        msgs = parser.parse_buffer(data) or []
+    except Exception:  # a frame the dialect cannot unpack
+        return [], 1
+    good = [msg for msg in msgs if msg.get_type() != "BAD_DATA"]
+    return good, len(msgs) - len(good)
 
 
 def _arrival_time(ancillary: list[tuple[int, int, bytes]]) -> float:

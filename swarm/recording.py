@@ -19,7 +19,8 @@ from typing import Iterator
 import msgpack
 import zenoh
 
-RECORDED_KINDS = ("agent/*/state", "agent/*/cmd", "agent/*/stats", "vehicle/*/telemetry")
+RECORDED_KINDS = ("agent/*/state", "agent/*/cmd", "agent/*/stats", "vehicle/*/telemetry", "vehicle/*/status")
+COUNTERS_KINDS = ("agent/*/stats", "vehicle/*/status")  # what a run recorded without its data messages keeps
 
 
 class RecordingError(ValueError):

@@ -11,11 +11,13 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from swarm.control.regressors import Omega
 from swarm.obstacles import build_barriers
 from swarm.overrides import OverrideError, apply_override
+from swarm.strict_model import StrictModel as _Strict
+from swarm.vehicle_spec import AgentVehicleSpec, VehiclesSpec, vehicle_problems
 
 Matrix = Union[float, list[list[float]]]
 Vector = list[float]
@@ -23,10 +25,6 @@ Vector = list[float]
 
 class ScenarioError(ValueError):
     """The scenario cannot be loaded; the message lists every problem with its key."""
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class PlantParams(_Strict):
@@ -42,6 +40,7 @@ class AgentSpec(_Strict):
     x0: Vector
     target: Vector
     plant: PlantParams | None = None
+    vehicle: AgentVehicleSpec | None = None
 
 
 class GraphSpec(_Strict):
@@ -229,6 +228,7 @@ class Scenario(_Strict):
     limits: LimitsSpec = LimitsSpec()
     network: NetworkSpec = NetworkSpec()
     faults: list[LinkDropSpec] = []
+    vehicles: VehiclesSpec = VehiclesSpec()
 
     @property
     def n(self) -> int:
@@ -398,6 +398,7 @@ def _cross_problems(s: Scenario) -> list[str]:
     if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
         out.append(f"simulation.control_rate: the period 1/rate = {s.control_period:.6g} s must be a whole "
                    f"number (>= 1) of simulation.dt = {s.simulation.dt:.6g} s steps")
+    out.extend(vehicle_problems(s))
     if out:
         return out
     barriers = build_barriers(s.obstacles, n)
@@ -435,8 +436,38 @@ def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
         raise ScenarioError(f"{source}: invalid scenario:\n" + "\n".join("  " + x for x in _format_validation(err))) from None
 
 
+def merge_documents(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` on top of ``base``: tables merge key by key, any other value (arrays included) replaces."""
+    out = dict(base)
+    for key, value in over.items():
+        out[key] = merge_documents(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _read_document(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """The TOML document of a scenario file, with the file it ``extends`` (relative to it) merged under it."""
+    try:
+        doc = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: no such scenario file" + (f" (extended by {seen[-1]})" if seen else "")) from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    base = doc.pop("extends", None)
+    if base is None:
+        return doc
+    if not isinstance(base, str):
+        raise ScenarioError(f"{path}: extends: expected the path of a scenario file, got {base!r}")
+    base_path = (path.parent / base).resolve()
+    if base_path in seen or base_path == path.resolve():
+        raise ScenarioError(f"{path}: extends: {base} extends this file again (a cycle)")
+    return merge_documents(_read_document(base_path, (*seen, path.resolve())), doc)
+
+
 def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Scenario:
     """Read, override and validate a scenario file.
+
+    A file may start with ``extends = "base.toml"`` (a path relative to the file): it is then that
+    scenario with this file's tables merged over it (:func:`merge_documents`).
 
     Parameters
     ----------
@@ -451,12 +482,7 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
         File missing, not TOML, a bad override, or any invalid key (all listed at once).
     """
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: no such scenario file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    doc = _read_document(path)
     try:
         for item in overrides:
             apply_override(doc, item)

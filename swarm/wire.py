@@ -9,6 +9,7 @@ key                                    publisher    payload
 ``swarm/<s>/agent/<id>/cmd``           agent        :class:`CommandMsg` (velocity command)
 ``swarm/<s>/agent/<id>/stats``         agent        :class:`StatsMsg` (counters, at exit)
 ``swarm/<s>/vehicle/<id>/telemetry``   gateway      :class:`TelemetryMsg` (own state, vehicles in range)
+``swarm/<s>/vehicle/<id>/status``      gateway      :class:`VehicleStatusMsg` (flight phase, on change and 1 Hz)
 ``swarm/<s>/alive/<role>/<id>``        every node   liveliness token (no payload)
 =====================================  ===========  ==========================================
 
@@ -23,6 +24,7 @@ kind           record
 ``telemetry``  ``[3, "telemetry", id, k, t, ids, vectors]``: x, velocity (n each), then the positions
                and the velocities of the K vehicles ``ids`` in reach, each a row-major (K, n) matrix
 ``stats``      ``[3, "stats", id, counters]``
+``status``     ``[3, "status", id, t, phase, detail]``: one of :data:`PHASES`, and why (free text)
 =============  ==================================================================================
 
 ``k`` is the tick index, ``t`` the time (s), ``vectors`` one msgpack ``bin`` of little-endian
@@ -76,6 +78,10 @@ def telemetry_key(swarm: str, vehicle_id: int) -> str:
     return f"swarm/{swarm}/vehicle/{vehicle_id}/telemetry"
 
 
+def status_key(swarm: str, vehicle_id: int) -> str:
+    return f"swarm/{swarm}/vehicle/{vehicle_id}/status"
+
+
 def alive_key(swarm: str, role: str, node_id: int | str) -> str:
     return f"swarm/{swarm}/alive/{role}/{node_id}"
 
@@ -89,6 +95,14 @@ def agent_of_key(key: str, kind: str) -> int | None:
     """The agent id of a key ``swarm/<s>/agent/<id>/<kind>``, or None for any other key."""
     parts = key.split("/")
     if len(parts) != 5 or parts[0] != "swarm" or parts[2] != "agent" or parts[4] != kind:
+        return None
+    return _node_id(parts[3])
+
+
+def vehicle_of_key(key: str, kind: str) -> int | None:
+    """The vehicle id of a key ``swarm/<s>/vehicle/<id>/<kind>``, or None for any other key."""
+    parts = key.split("/")
+    if len(parts) != 5 or parts[0] != "swarm" or parts[2] != "vehicle" or parts[4] != kind:
         return None
     return _node_id(parts[3])
 
@@ -140,6 +154,24 @@ class TelemetryMsg:
     others: SensedAgents
 
 
+PHASES = ("connecting", "estimator", "mode", "arming", "takeoff", "airborne", "formation", "holding", "landing",
+          "landed", "lost", "failed")
+"""A flown vehicle's phases, in flight order; ``holding`` (zero velocity, altitude held: its command is
+older than the age limit or its agent is gone), ``lost`` (no HEARTBEAT) and ``failed`` (a step of the
+sequence failed; ``detail`` says which and why) can come at any point."""
+MAX_DETAIL = 500
+
+
+@dataclass(slots=True)
+class VehicleStatusMsg:
+    """Vehicle i's flight phase at time t (s since its gateway started), with the reason in ``detail``."""
+
+    id: int
+    t: float
+    phase: str
+    detail: str
+
+
 @dataclass(slots=True)
 class StatsMsg:
     """Counters of one agent at the end of a run."""
@@ -171,6 +203,10 @@ def encode_telemetry(m: TelemetryMsg) -> bytes:
 
 def encode_stats(m: StatsMsg) -> bytes:
     return _pack("stats", m.id, m.counters)
+
+
+def encode_status(m: VehicleStatusMsg) -> bytes:
+    return _pack("status", m.id, m.t, m.phase, m.detail[:MAX_DETAIL])
 
 
 def _record(payload: bytes, kind: str, length: int, sender: int) -> list[Any]:
@@ -287,6 +323,16 @@ def decode_stats(payload: bytes, sender: int) -> StatsMsg:
                                              for key, v in counters.items()):
         raise Rejected("bad_counters")
     return StatsMsg(msg_id, counters)
+
+
+def decode_status(payload: bytes, sender: int) -> VehicleStatusMsg:
+    """Validate a vehicle status from the gateway about vehicle ``sender``."""
+    _, _, msg_id, t, phase, detail = _record(payload, "status", 6, sender)
+    if type(phase) is not str or phase not in PHASES:
+        raise Rejected("bad_phase")
+    if type(detail) is not str or len(detail) > MAX_DETAIL:
+        raise Rejected("bad_detail")
+    return VehicleStatusMsg(msg_id, _time(t), phase, detail)
 
 
 def _is_count(val: Any) -> bool:

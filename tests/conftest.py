@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import json
+import os
+import re
 import subprocess
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -70,3 +74,56 @@ def nodes(tmp_path: Path) -> Iterator[Callable[..., subprocess.Popen]]:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+STARTED = re.compile(r"router (tcp/127\.0\.0\.1:\d+), pids \[([\d, ]+)\]")
+
+
+def start_run(scenario: Path, out: Path, *extra: str, env: dict[str, str] | None = None) -> subprocess.Popen:
+    """``swarm run scenario --out out *extra`` (in ``env``, else this process's environment)."""
+    return subprocess.Popen([sys.executable, "-m", "swarm.cli", "run", str(scenario), "--out", str(out), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def wait_started(proc: subprocess.Popen, timeout: float = 60.0) -> tuple[str, list[int]]:
+    """Read the launcher's output until it names its router and children."""
+    found: list = []
+
+    def reader():
+        for line in proc.stderr:
+            m = STARTED.search(line)
+            if m:
+                found.append((m.group(1), [int(p) for p in m.group(2).split(",")]))
+                break
+
+    t = threading.Thread(target=reader, daemon=True)
+    t.start()
+    t.join(timeout)
+    assert found, "the launcher did not report its children"
+    return found[0]
+
+
+def all_gone(pids: list[int], timeout: float = 10.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        alive = []
+        for pid in pids:
+            try:
+                os.kill(pid, 0)
+                alive.append(pid)
+            except ProcessLookupError:
+                pass
+        if not alive:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        pytest.fail(f"swarm run did not finish in {timeout} s: {err[-2000:]}")
+    return proc.returncode, out, err

@@ -2,13 +2,11 @@
 
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import msgpack
 import numpy as np
@@ -18,62 +16,10 @@ import zenoh
 from swarm.runtime.session import session_config
 from swarm.wire import SCHEMA_VERSION, command_key, state_key, telemetry_key
 
-from conftest import SCENARIOS, run_metrics
+from conftest import SCENARIOS, all_gone, finish, run_metrics, start_run, wait_started
 
 RING = SCENARIOS / "paper" / "ring_adaptive_filter.toml"
 RING_50HZ = SCENARIOS / "rates" / "ring_50hz.toml"
-STARTED = re.compile(r"router (tcp/127\.0\.0\.1:\d+), pids \[([\d, ]+)\]")
-
-
-def start_run(scenario: Path, out: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "swarm.cli", "run", str(scenario), "--out", str(out), *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def wait_started(proc: subprocess.Popen, timeout: float = 60.0) -> tuple[str, list[int]]:
-    """Read the launcher's output until it names its router and children."""
-    found: list = []
-
-    def reader():
-        for line in proc.stderr:
-            m = STARTED.search(line)
-            if m:
-                found.append((m.group(1), [int(p) for p in m.group(2).split(",")]))
-                break
-
-    t = threading.Thread(target=reader, daemon=True)
-    t.start()
-    t.join(timeout)
-    assert found, "the launcher did not report its children"
-    return found[0]
-
-
-def all_gone(pids: list[int], timeout: float = 10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        alive = []
-        for pid in pids:
-            try:
-                os.kill(pid, 0)
-                alive.append(pid)
-            except ProcessLookupError:
-                pass
-        if not alive:
-            return True
-        time.sleep(0.1)
-    return False
-
-
-def finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str, str]:
-    try:
-        out, err = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, err = proc.communicate()
-        pytest.fail(f"swarm run did not finish in {timeout} s: {err[-2000:]}")
-    return proc.returncode, out, err
-
-
 @pytest.mark.timeout(240)
 @pytest.mark.parametrize("mode", ["auto", "client"])  # 4 agents: auto is a peer mesh; client: a star through the router
 def test_lockstep_run_reproduces_the_simulator(tmp_path, mode):

@@ -15,10 +15,10 @@ Clocks:
     Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
     younger than ``network.age_limit`` (older data counts as a dropped link; the age runs from the
     tick at which the agent took the message in, at most one period after it arrived). Reports
-    that arrive while a step is still running are skipped and counted as missed ticks. An agent
-    whose first report is not the flight's first joins a flight in progress (a restart): it has
-    queried its neighbours' latest states, and its reference model starts at the vehicle's
-    position, as z0 = x(t0) at the start.
+    that arrive while a step is still running are skipped and counted as missed ticks. The
+    reference model starts at the vehicle's first reported position (z0 = x(t0): a flown vehicle
+    hovers near, not at, its x0). An agent whose first report is not the flight's first joins a
+    flight in progress (a restart): it has queried its neighbours' latest states.
 
 Ticks: a message older than the newest taken in from its source is ``stale``; one beyond
 :meth:`AgentNode._state_limit` or :meth:`AgentNode._telemetry_limit` is ``future_tick`` - so that a
@@ -309,28 +309,27 @@ class AgentNode:
 
     def run_wallclock(self) -> None:
         """Step on each new telemetry report until the flight time is over (by the vehicle's clock,
-        or by the wall clock when the last reports do not come)."""
+        or by the wall clock when the last reports do not come: a vehicle that stops reporting is
+        waited for until the end of the flight, not given up on)."""
         done = -1
         end_at = None  # monotonic time by which the flight is over
         while done < self.ticks - 1:
-            limit = STARTUP_TIMEOUT if done < 0 else WAIT_TIMEOUT
-            wait = limit if end_at is None else min(limit, end_at - time.monotonic())
+            wait = STARTUP_TIMEOUT if end_at is None else end_at - time.monotonic()
             try:
                 with deadline(wait):
                     while self.latest_tick <= done:
                         self._take_telemetry()
             except WaitTimeout:
-                if end_at is not None and time.monotonic() >= end_at:
+                if end_at is not None:  # the flight is over; its last reports did not come (a lost vehicle)
                     return
-                raise TimeoutError(f"no telemetry for {limit:.0f} s") from None
+                raise TimeoutError(f"no telemetry for {STARTUP_TIMEOUT:.0f} s") from None
             self._drain()
             k = self.latest_tick
             self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
             tel = self.telemetry[k]
-            if end_at is None:
+            if end_at is None:  # z starts at the vehicle (a flown vehicle hovers near x0; a restart joins late)
                 end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
-                if k > 0:  # joining a flight in progress (a restart): z starts at the vehicle, as at t0
-                    self.ctrl.start_reference_at(tel.x)
+                self.ctrl.start_reference_at(tel.x)
             view = self._wallclock_view()
             self._step(k, tel, view)
             self._prune(k)

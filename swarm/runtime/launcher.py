@@ -1,15 +1,20 @@
-"""``swarm run``: router, plant, gateway and one process per agent, started, watched and stopped.
+"""``swarm run``: router, vehicles, gateway and one process per agent, started, watched and stopped.
 
-Every child runs ``python -m swarm.cli ...`` with its output in ``DIR/logs/<name>.log``, dies with
-the launcher (PR_SET_PDEATHSIG) and is stopped with SIGTERM (SIGKILL after a grace period) at the
-end of the run, on Ctrl-C, and when any child dies - the message names it. Live progress comes
-from the launcher's own Zenoh session, which also records every message.
+The vehicles are the bundled plant (``swarm plant``), SITL instances (:mod:`swarm.runtime.sitl`) or
+the user's own (``vehicles.backend = "mavlink"``). Every child runs ``python -m swarm.cli ...`` (a
+SITL its firmware) with its output in ``DIR/logs/<name>.log``, dies with the launcher
+(PR_SET_PDEATHSIG) and is stopped with SIGTERM (SIGKILL after a grace period) at the end of the run,
+on Ctrl-C, and when any child dies - the message names it. The swarm's own processes stop first
+(a gateway that flies vehicles lands them before it exits, and is given the time to), then what they
+ran on: the vehicles and the router. Live progress comes from the launcher's own Zenoh session,
+which also records every message.
 """
 
 from __future__ import annotations
 
 import ctypes
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -23,13 +28,14 @@ import numpy as np
 import zenoh
 
 from swarm.assembly import assemble
-from swarm.recording import RECORDED_KINDS, Recorder
+from swarm.recording import COUNTERS_KINDS, RECORDED_KINDS, Recorder
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
 from swarm.runtime.ports import free_port, free_ports
 from swarm.runtime.session import session_config
+from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
 from swarm.wire import Rejected, decode_telemetry, telemetry_key
 
@@ -45,10 +51,15 @@ def _die_with_parent() -> None:
 
 @dataclass
 class Child:
+    """A started process: ``must_finish`` (the run is over when all such have exited 0), ``base``
+    (what the swarm runs on: stopped after the rest) and ``grace`` (s between SIGTERM and SIGKILL)."""
+
     name: str
     proc: subprocess.Popen
     log: Path
     must_finish: bool
+    base: bool = False
+    grace: float = GRACE_S
 
 
 @dataclass
@@ -58,12 +69,18 @@ class Launch:
     run_dir: Path
     children: list[Child] = field(default_factory=list)
 
-    def start(self, name: str, argv: list[str], must_finish: bool) -> Child:
+    def start(self, name: str, argv: list[str], must_finish: bool, base: bool = False, grace: float = GRACE_S) -> Child:
+        """Start ``swarm <argv>``."""
+        return self.start_program(name, [sys.executable, "-m", "swarm.cli", *argv], must_finish, base, grace)
+
+    def start_program(self, name: str, argv: list[str], must_finish: bool, base: bool = False, grace: float = GRACE_S,
+                      cwd: Path | None = None, env: dict[str, str] | None = None) -> Child:
+        """Start any program, logging to ``logs/<name>.log``."""
         log = self.run_dir / "logs" / f"{name.replace(' ', '_')}.log"
         with log.open("wb") as out:
-            proc = subprocess.Popen([sys.executable, "-m", "swarm.cli", *argv], stdout=out, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, preexec_fn=_die_with_parent)
-        child = Child(name, proc, log, must_finish)
+            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=cwd,
+                                    env=None if env is None else {**os.environ, **env}, preexec_fn=_die_with_parent)
+        child = Child(name, proc, log, must_finish, base, grace)
         self.children.append(child)
         return child
 
@@ -79,16 +96,19 @@ class Launch:
         return all(c.proc.poll() == 0 for c in self.children if c.must_finish)
 
     def stop_all(self) -> None:
-        for c in reversed(self.children):
-            if c.proc.poll() is None:
-                c.proc.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + GRACE_S
-        for c in self.children:
-            try:
-                c.proc.wait(max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                c.proc.kill()
-                c.proc.wait()
+        """SIGTERM to the swarm's processes, then - once they are gone - to the ones it ran on."""
+        for base in (False, True):
+            group = [c for c in reversed(self.children) if c.base == base]
+            for c in group:
+                if c.proc.poll() is None:
+                    c.proc.send_signal(signal.SIGTERM)
+            start = time.monotonic()
+            for c in group:
+                try:
+                    c.proc.wait(max(0.1, start + c.grace - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    c.proc.kill()
+                    c.proc.wait()
 
     def pids(self) -> list[int]:
         return [c.proc.pid for c in self.children]
@@ -126,10 +146,33 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
             f"cmd {rates['cmd']:.0f} telemetry {rates['telemetry']:.0f}")
 
 
-def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str,
+def _start_vehicles(launch: Launch, scenario: Scenario, common: list[str], clock: str) -> list[str]:
+    """Start what the vehicles run on (bundled plant, SITL instances, or nothing for the user's own);
+    the gateway's arguments that reach them. Raises SitlError."""
+    v, count = scenario.vehicles, len(scenario.agents)
+    if v.backend == "plant":
+        ports = [str(p) for p in free_ports(socket.SOCK_DGRAM, count)]
+        plant = ["plant", *common, "--ports", ",".join(ports), "--clock", clock, "--out", str(launch.run_dir)]
+        if not v.flown:  # the paper's plant ends the flight itself
+            launch.start("plant", plant, must_finish=True, base=True)
+            return ["--ports", ",".join(ports)]
+        launch.start("plant", plant, must_finish=False, base=True)
+        return ["--links", ",".join(f"udpout:127.0.0.1:{p}" for p in ports)]
+    if v.backend == "mavlink":
+        return []
+    instances = sitl_instances(scenario, launch.run_dir)
+    for sitl in instances:
+        launch.start_program(sitl.name, sitl.argv, must_finish=False, base=True, cwd=sitl.cwd, env=sitl.env)
+    return ["--links", ",".join(sitl.link for sitl in instances)]
+
+
+def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str | None,
               quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
               record: bool = True, session_mode: str = "auto") -> int:
     """One networked run; returns the exit status (0 = completed, 2 = the scenario cannot run so).
+
+    ``clock`` is ``lockstep`` or ``wallclock``; None takes lockstep for the paper's bare plant and
+    wall clock for vehicles flown through an autopilot (which fly in real time only).
 
     ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
     sample CPU and memory with it). ``record=False`` records only the agents' final counters, so
@@ -140,6 +183,13 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     than 1 % of their ticks gets a warning on stderr, quiet or not (:mod:`swarm.runtime.overload`).
     """
     asm = assemble(scenario)
+    flown = scenario.vehicles.flown
+    clock = clock or ("wallclock" if flown else "lockstep")
+    if flown and clock == "lockstep":
+        print(f"swarm run: --clock lockstep: vehicles flown through an autopilot (vehicles.backend = "
+              f"{scenario.vehicles.backend!r}, autopilot {scenario.vehicles.default_autopilot()!r}) fly in real time; "
+              f"use --clock wallclock", file=sys.stderr)
+        return 2
     session_mode = topology.session_mode(session_mode, len(asm.ids))
     problems = lockstep_problems(scenario) if clock == "lockstep" else []
     if problems:
@@ -150,7 +200,6 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
     swarm = scenario.name.replace("/", "_")
     router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
-    ports = ",".join(str(p) for p in free_ports(socket.SOCK_DGRAM, len(asm.ids)))
     common = ["--scenario", str(scenario_path), *sum((["--set", o] for o in overrides), [])]
     zenoh_args = ["--connect", router, "--swarm", swarm, "--mode", session_mode]
     launch = Launch(run_dir)
@@ -167,16 +216,20 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         r = launch.start("router", ["router", "--listen", router], must_finish=False)
         _wait_for_line(r.log, "router listening", r.proc, 20.0)
         with zenoh.open(session_config("peer", [router])) as session:
-            rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else ("agent/*/stats",))
+            rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS)
             try:
-                launch.start("plant", ["plant", *common, "--ports", ports, "--clock", clock, "--out", str(run_dir)], True)
-                launch.start("gateway", ["gateway", *common, *zenoh_args, "--ports", ports, "--clock", clock], False)
+                vehicles = _start_vehicles(launch, scenario, common, clock)
+                launch.start("gateway", ["gateway", *common, *zenoh_args, *vehicles, "--clock", clock], must_finish=flown,
+                             grace=scenario.vehicles.landing_timeout + GRACE_S if flown else GRACE_S)
                 for i in asm.ids:
                     launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock], True)
                 print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of router {router}, "
                       f"pids {launch.pids()}",
                       file=sys.stderr, flush=True)
                 status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted, every_second)
+            except SitlError as err:
+                print(f"swarm run: {err}", file=sys.stderr, flush=True)
+                status = 2
             finally:
                 launch.stop_all()
                 time.sleep(0.2)

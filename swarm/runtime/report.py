@@ -22,7 +22,8 @@ from swarm.plots import plot_run
 from swarm.recording import RecordingError, read_recording
 from swarm.scenario import Scenario
 from swarm.sim.timeseries import TimeSeries
-from swarm.wire import SCHEMA_VERSION, Rejected, agent_of_key, decode_state, decode_stats
+from swarm.wire import (SCHEMA_VERSION, Rejected, agent_of_key, decode_state, decode_stats, decode_status,
+                        vehicle_of_key)
 
 
 def load_run_scenario(run_dir: Path) -> Scenario:
@@ -84,14 +85,37 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     return series, stats
 
 
+def vehicle_phases(path: Path) -> dict[str, dict[str, Any]]:
+    """Each flown vehicle's phases from its recorded status messages: ``phases`` (in order, each once
+    per change), ``final`` and its ``detail``, and ``events`` ([time s, phase, detail] per change);
+    empty for the paper's plant, which has none."""
+    out: dict[str, dict[str, Any]] = {}
+    for _, key, payload in read_recording(path):
+        vid = vehicle_of_key(key, "status")
+        if vid is None:
+            continue
+        try:
+            msg = decode_status(payload, vid)
+        except Rejected:
+            continue
+        entry = out.setdefault(str(vid), {"phases": [], "events": [], "final": None, "detail": ""})
+        if not entry["events"] or entry["events"][-1][1:] != [msg.phase, msg.detail]:
+            entry["events"].append([round(msg.t, 2), msg.phase, msg.detail])
+            if not entry["phases"] or entry["phases"][-1] != msg.phase:
+                entry["phases"].append(msg.phase)
+        entry["final"], entry["detail"] = msg.phase, msg.detail
+    return dict(sorted(out.items(), key=lambda item: int(item[0])))
+
+
 def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSeries]:
     """metrics.json of a run (the ``swarm sim`` schema plus the networked counters)."""
     series, stats = series_from_recording(asm, run_dir / "recording.msgpack")
     truth = read_truth(run_dir)
     ids = [str(i) for i in asm.ids]
     if truth is not None:
-        final_x = np.array([truth["final_x"][i] for i in ids])
-        final_t = float(truth["final_t"])
+        # a flown vehicle's last true position is where it landed: its formation ends at the last tick
+        final_x = series.x[-1] if asm.scenario.vehicles.flown else np.array([truth["final_x"][i] for i in ids])
+        final_t = float(series.t[-1]) if asm.scenario.vehicles.flown else float(truth["final_t"])
         min_h = np.array([truth["min_h"][i] for i in ids]).reshape(len(ids), len(asm.barriers))
         min_distance = np.inf if truth["min_distance"] is None else float(truth["min_distance"])
     else:
@@ -112,6 +136,7 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     metrics["law"] = s.controller.law
     metrics["plant_report_lateness_ms"] = plant_lateness(truth)
     metrics.update(network_counters(asm, stats))
+    metrics["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
     return metrics, series
 
 
@@ -144,6 +169,7 @@ def write_counters(run_dir: Path) -> dict[str, Any]:
     _, stats = series_from_recording(asm, run_dir / "recording.msgpack")
     counters = network_counters(asm, stats)
     counters["plant_report_lateness_ms"] = plant_lateness(read_truth(run_dir))
+    counters["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
     (run_dir / "metrics.json").write_text(json.dumps(counters, indent=2) + "\n")
     return counters
 

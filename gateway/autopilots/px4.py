@@ -1,0 +1,57 @@
+"""PX4: OFFBOARD (main mode 6) takes velocity setpoints; landing is AUTO.LAND (main 4, sub 6)."""
+
+from __future__ import annotations
+
+import math
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gateway.autopilots.base import Autopilot
+
+MAIN_AUTO, MAIN_OFFBOARD, SUB_AUTO_LAND = 4, 6, 6
+
+
+def main_mode(custom_mode: int) -> int:
+    """PX4's main mode: bits 16-23 of a HEARTBEAT's custom_mode."""
+    return (custom_mode >> 16) & 0xFF
+
+
+def sub_mode(custom_mode: int) -> int:
+    """PX4's sub mode: bits 24-31 of a HEARTBEAT's custom_mode."""
+    return (custom_mode >> 24) & 0xFF
+
+
+class PX4(Autopilot):
+    """PX4 in OFFBOARD.
+
+    Readiness is ESTIMATOR_STATUS's flags (PX4 sets its constant-position bit beside a valid GPS
+    solution, so that bit is not read). OFFBOARD is accepted only while setpoints stream (above
+    2 Hz, here for a second before the request) and is left COM_OF_LOSS_T (1 s) after they stop, so
+    the gateway streams from the mode request to the landing. It climbs on the streamed setpoints
+    (the gateway's altitude hold), and lands with MAV_CMD_NAV_LAND.
+    """
+
+    name = "px4"
+    guided_mode = "OFFBOARD"
+    setpoint_timeout_param = "COM_OF_LOSS_T"
+    streams_before_mode = True
+    stream_lead_s = 1.0
+    estimator_message = "ESTIMATOR_STATUS"
+
+    def message_rates(self, position_hz: float) -> dict[int, float]:
+        return {**super().message_rates(position_hz), mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 2.0}
+
+    def guided_command(self) -> tuple[int, tuple[float, ...]]:
+        return mavlink.MAV_CMD_DO_SET_MODE, (mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, MAIN_OFFBOARD, 0)
+
+    def is_guided(self, custom_mode: int) -> bool:
+        return main_mode(custom_mode) == MAIN_OFFBOARD
+
+    def takeoff_command(self, altitude: float) -> tuple[int, tuple[float, ...]] | None:
+        return None
+
+    def land_command(self) -> tuple[int, tuple[float, ...]]:
+        return mavlink.MAV_CMD_NAV_LAND, (0, 0, 0, math.nan, math.nan, math.nan, math.nan)
+
+    def is_landing(self, custom_mode: int) -> bool:
+        return main_mode(custom_mode) == MAIN_AUTO and sub_mode(custom_mode) == SUB_AUTO_LAND

@@ -1,0 +1,155 @@
+"""Real autopilots: the swarm flown end to end on ArduCopter SITL and PX4 SITL (SIH) instances that
+``swarm run`` starts, flies, lands and stops itself.
+
+The binaries come from ``ARDUCOPTER`` / ``PX4_SITL`` or, when present, from ``../shared/`` beside the
+project; without them these tests are skipped with a reason that says how to get one.
+"""
+
+import json
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm.recording import read_recording
+from swarm.runtime.report import vehicle_phases
+from swarm.runtime.sitl import ARDUCOPTER_ENV, HOW_TO_GET, PX4_ENV
+from swarm.wire import agent_of_key, decode_telemetry, vehicle_of_key
+
+from conftest import ROOT, SCENARIOS, all_gone, finish, start_run, wait_started
+from test_flown_plant import assert_flew_and_landed
+
+SHARED = ROOT.parent / "shared"
+FOUND_AT = {ARDUCOPTER_ENV: SHARED / "sitl" / "arducopter", PX4_ENV: SHARED / "px4"}
+FORMATION_TIME = ("--set", "simulation.duration=60")  # s of formation flight: ~45 s to within 0.5 m on ArduCopter
+LANDED_AT = re.compile(r"at north (-?[\d.]+) m, east (-?[\d.]+) m of the swarm frame \(GLOBAL_POSITION_INT\)")
+
+
+def sitl(variable: str) -> str:
+    """The SITL of ``variable`` (its environment value, else ../shared/); without one the test is
+    skipped, or fails where SWARM_REQUIRE_SITL=1 (CI must fly the real autopilots)."""
+    given = os.environ.get(variable) or (str(FOUND_AT[variable]) if FOUND_AT[variable].exists() else None)
+    if given is None:
+        if os.environ.get("SWARM_REQUIRE_SITL") == "1":
+            pytest.fail(f"SWARM_REQUIRE_SITL=1 but no {variable}: {HOW_TO_GET[variable]}")
+        pytest.skip(f"no {variable}: {HOW_TO_GET[variable]}")
+    return given
+
+
+def fly(scenario: Path, out: Path, variable: str, *extra: str, timeout: float = 420) -> dict:
+    """``swarm run`` a SITL scenario to its end; its metrics, with every process gone."""
+    env = {**os.environ, variable: sitl(variable)}
+    proc = start_run(scenario, out, "--quiet", *extra, env=env)
+    _, pids = wait_started(proc)
+    code, _, err = finish(proc, timeout)
+    assert code == 0, err[-3000:]
+    assert all_gone(pids, timeout=20.0)
+    assert not any(_alive_below(out / "sitl"))
+    return json.loads((out / "metrics.json").read_text())
+
+
+def _alive_below(folder: Path) -> list[int]:
+    """PIDs of processes whose working directory lies under ``folder`` (SITL instances left behind)."""
+    found = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                if Path(os.readlink(proc / "cwd")).is_relative_to(folder):
+                    found.append(int(proc.name))
+            except OSError:
+                continue
+    return found
+
+
+def assert_safe_formation(metrics: dict) -> None:
+    assert metrics["safe"] and metrics["min_h"] > 0.0  # from the vehicles' own reports, every tick of the flight
+    assert metrics["min_interagent_distance"] >= 2.0  # the scenario's safety radius
+    assert metrics["final_formation_error"] < 0.5
+
+
+@pytest.mark.timeout(480)
+def test_copter_4_flies_on_four_arducopter_sitl_instances(tmp_path):
+    metrics = fly(SCENARIOS / "sitl" / "copter_4.toml", tmp_path, ARDUCOPTER_ENV, *FORMATION_TIME)
+    assert_safe_formation(metrics)
+    assert_flew_and_landed(metrics)
+
+
+PX4_SIH_FORMATION_ERROR = 2.0  # m: see the test
+
+
+@pytest.mark.timeout(480)
+def test_px4_4_flies_on_four_px4_sitl_instances(tmp_path):
+    """Connect -> OFFBOARD -> armed -> airborne -> formation -> landed -> disarmed, safe, nothing left.
+
+    The formation is reached (error from ~45 m down to the wander below within ~40 s) but does not
+    hold under 0.5 m: in PX4's SIH the vehicles' own position estimates wander by 0.3-2 m over tens of
+    seconds, identically in every instance (its simulated GPS noise has one seed), moving up to
+    0.7 m/s faster or slower over 5 s windows than their own velocity estimates say. Until that is
+    removed or rejected, this test holds the formation to ``PX4_SIH_FORMATION_ERROR``.
+    """
+    metrics = fly(SCENARIOS / "sitl" / "px4_4.toml", tmp_path, PX4_ENV, *FORMATION_TIME)
+    assert metrics["safe"] and metrics["min_h"] > 0.0
+    assert metrics["min_interagent_distance"] >= 2.0
+    assert metrics["final_formation_error"] < PX4_SIH_FORMATION_ERROR
+    assert_flew_and_landed(metrics)
+
+
+@pytest.mark.timeout(300)
+def test_vehicles_with_homes_20_m_apart_meet_targets_4_m_apart_in_the_swarm_frame(tmp_path):
+    metrics = fly(SCENARIOS / "sitl" / "frames_2.toml", tmp_path, ARDUCOPTER_ENV)
+    targets = {"1": (0.0, -2.0), "2": (0.0, 2.0)}
+    for vid, target in targets.items():
+        landed = LANDED_AT.search(metrics["vehicles"][vid]["detail"])
+        assert landed, metrics["vehicles"][vid]
+        where = np.array([float(landed.group(1)), float(landed.group(2))])
+        assert np.linalg.norm(where - np.array(target)) < 0.5, (vid, where)
+
+
+FREEZE_S = 12.0  # s the agent is stopped for
+PX4_VELOCITY_LOOP = "vehicles.params={ MPC_XY_VEL_P_ACC = 3.0, MPC_XY_VEL_I_ACC = 1.5 }"  # px4_4.toml's
+
+
+def _age_limit_chain(tmp_path: Path, variable: str, *extra: str) -> float:
+    """Fly straight_2, freeze agent 1 (SIGSTOP) mid-leg; the time from its last command to the first
+    report of its vehicle below 0.1 m/s (s, by the recorder's clock)."""
+    env = {**os.environ, variable: sitl(variable)}
+    proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", *extra, env=env)
+    _, pids = wait_started(proc)
+    recording = tmp_path / "recording.msgpack"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and vehicle_phases(recording).get("1", {}).get("final") != "formation":
+        time.sleep(0.5)
+    time.sleep(8.0)  # up to speed
+    agent_1 = pids[-2]  # router, two SITL, gateway, then the agents in id order
+    os.kill(agent_1, signal.SIGSTOP)
+    time.sleep(FREEZE_S)
+    os.kill(agent_1, signal.SIGCONT)
+    code, _, err = finish(proc, 300)
+    assert code == 0, err[-3000:]
+    assert all_gone(pids, timeout=20.0)
+    commands, reports = [], []
+    for t, key, payload in read_recording(recording):
+        if agent_of_key(key, "cmd") == 1:
+            commands.append(t)
+        elif vehicle_of_key(key, "telemetry") == 1:
+            reports.append((t, float(np.linalg.norm(decode_telemetry(payload, 1, 2, {1, 2}).v))))
+    gap = int(np.argmax(np.diff(commands)))  # the freeze: the longest silence between two commands
+    last = commands[gap]
+    speed_at_stop = max(v for t, v in reports if last - 0.5 <= t <= last)
+    assert speed_at_stop > 1.0  # it was flying the leg
+    stopped = next(t for t, v in reports if t > last and v < 0.1)
+    return stopped - last
+
+
+@pytest.mark.timeout(420)
+@pytest.mark.parametrize("variable,extra", [
+    (ARDUCOPTER_ENV, ()),
+    (PX4_ENV, ("--set", 'vehicles.backend="px4-sitl"', "--set", PX4_VELOCITY_LOOP))], ids=["ardupilot", "px4"])
+def test_the_age_limit_holds_a_vehicle_whose_agent_stops_commanding(tmp_path, variable, extra):
+    chain = _age_limit_chain(tmp_path, variable, *extra)
+    print(f"\nage-limit chain ({variable}): last command -> reported speed < 0.1 m/s in {chain * 1e3:.0f} ms")
+    assert 0.5 < chain < FREEZE_S  # the age limit (0.5 s) first, then the vehicle's own braking
