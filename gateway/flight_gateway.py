@@ -145,17 +145,21 @@ class FlightGateway(Gateway):
         self.stop.wait(END_GRACE)
 
     def _publish_tick(self, k: int, now: float) -> None:
-        """Each flying vehicle's newest report as tick k's telemetry (none from a lost vehicle, nor a stale report)."""
+        """Each flying vehicle's newest report as tick k's telemetry (none from a lost vehicle, nor a stale
+        report); the vehicles in reach of each come from every vehicle's report, a stale one dead-reckoned
+        (:meth:`gateway.vehicle.Vehicle.reckoned`)."""
         tels = []
         for a, vid in enumerate(self.ids):
             vehicle = self.vehicles[vid]
             report = vehicle.report
             if report is None:
                 continue
-            self.positions[a], self.velocities[a] = report.x, report.v  # sensed by the others even when not sent
+            stale = now - report.at > STALE_REPORT_PERIODS * self.period
+            # the others sense it even when its report is not sent: a silent one where its autopilot takes it
+            self.positions[a], self.velocities[a] = vehicle.reckoned(now) if stale else (report.x, report.v)
             if vehicle.phase not in ("formation", "holding"):
                 continue
-            if now - report.at > STALE_REPORT_PERIODS * self.period:
+            if stale:
                 self.counts["stale_reports"] += 1
                 continue
             tel = TelemetryMsg(vid, k, k * self.period, report.x.copy(), report.v.copy(), self.nobody)

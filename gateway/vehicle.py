@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -42,6 +43,7 @@ ACK_TRIES = 3  # sends of one command without an answer
 REFUSED_TRIES = 3  # attempts of a step whose command is refused
 PARAM_TIMEOUT = 3.0
 TIMEOUTS = {"connect": 30.0, "estimator": 120.0, "mode": 10.0, "arming": 5.0, "takeoff": 60.0, "landing": 120.0}
+BRAKING = 2.5  # m/s^2: how a vehicle brakes at its setpoint timeout (ArduCopter WPNAV_ACCEL; PX4 MPC_ACC_HOR is 3)
 ON_THE_WAY_UP = 0.5  # m above home: a takeoff that answered FAILED but climbs anyway is under way
 
 
@@ -127,6 +129,7 @@ class Vehicle:
         self.target_height: float | None = None  # altitude hold target above home (m); None: no climb
         self.last_setpoint_at = -np.inf
         self.last_command_at: float | None = None
+        self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # the newest commands sent: (time, u)
         self.agent_gone_at: float | None = None
         self.holds = 0  # times the vehicle went to holding
         self._land_reason: str | None = None
@@ -155,7 +158,27 @@ class Vehicle:
             return False
         self.last_command_at = time.monotonic()
         self._send_velocity(float(u[0]), float(u[1]))
+        self.sent.append((self.last_command_at, np.array(u[:2], dtype=float)))
         return True
+
+    def reckoned(self, now: float) -> tuple[np.ndarray, np.ndarray]:
+        """Where a vehicle that stopped reporting is by now, shape (2,) each (m, m/s), as its autopilot
+        flies it: its last setpoint's velocity (its last reported one when it had none) until its setpoint
+        timeout (GUID_TIMEOUT, COM_OF_LOSS_T:
+        it cannot hear the gateway's hold), then braking at ``BRAKING`` to a stop - so that the others
+        keep clear of where it can be, not of where it was."""
+        assert self.report is not None
+        timeout = self.params.get(self.autopilot.setpoint_timeout_param, self.autopilot.setpoint_timeout_s)
+        heard = [u for at, u in self.sent if at <= self.report.at + self.period]  # sent before it fell silent
+        velocity = heard[-1] if heard else self.report.v  # what it flies on: its last setpoint, else its last speed
+        speed = float(np.linalg.norm(velocity))
+        age = now - self.report.at
+        if age <= timeout:
+            return self.report.x + velocity * age, velocity
+        braking = min(age - timeout, speed / BRAKING)
+        slowing = max(0.0, 1.0 - BRAKING * braking / max(speed, 1e-9))
+        travelled = timeout + braking * (1.0 + slowing) / 2.0  # s at that speed
+        return self.report.x + velocity * travelled, velocity * slowing
 
     def begin_formation(self) -> None:
         """The flight clock has started: take the agent's commands."""

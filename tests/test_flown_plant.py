@@ -112,8 +112,7 @@ def test_a_vehicle_that_goes_silent_is_reported_lost_and_the_others_fly_on(tmp_p
     assert any(event[1] == "lost" and "no HEARTBEAT for 3 s" in event[2] for event in two["events"])
     assert two["final"] == "failed" and "no COMMAND_ACK" in two["detail"]  # it cannot be told to land
     assert_flew_and_landed(metrics, ids=(1, 3, 4))
-    # Not asserted: the pair distance. A silent vehicle flies its last command until its own
-    # GUID_TIMEOUT (3 s) while the others sense its last report; runs have come within 1.2 m of it.
+    assert metrics["safe"]  # the others kept clear of where it flew on, dead-reckoned, not of its last report
 
 
 @pytest.mark.timeout(240)

@@ -110,6 +110,7 @@ def test_vehicles_with_homes_20_m_apart_meet_targets_4_m_apart_in_the_swarm_fram
 
 
 FREEZE_S = 12.0  # s the agent is stopped for
+PX4_VELOCITY_LOOP = "vehicles.params={ MPC_XY_VEL_P_ACC = 3.0, MPC_XY_VEL_I_ACC = 1.5 }"  # px4_4.toml's
 
 
 def _age_limit_chain(tmp_path: Path, variable: str, *extra: str) -> float:
@@ -145,8 +146,10 @@ def _age_limit_chain(tmp_path: Path, variable: str, *extra: str) -> float:
 
 
 @pytest.mark.timeout(420)
-def test_the_age_limit_holds_a_vehicle_whose_agent_stops_commanding(tmp_path):
-    variable = ARDUCOPTER_ENV  # PX4: see docs/benchmarks.md
-    chain = _age_limit_chain(tmp_path, variable)
+@pytest.mark.parametrize("variable,extra", [
+    (ARDUCOPTER_ENV, ()),
+    (PX4_ENV, ("--set", 'vehicles.backend="px4-sitl"', "--set", PX4_VELOCITY_LOOP))], ids=["ardupilot", "px4"])
+def test_the_age_limit_holds_a_vehicle_whose_agent_stops_commanding(tmp_path, variable, extra):
+    chain = _age_limit_chain(tmp_path, variable, *extra)
     print(f"\nage-limit chain ({variable}): last command -> reported speed < 0.1 m/s in {chain * 1e3:.0f} ms")
     assert 0.5 < chain < FREEZE_S  # the age limit (0.5 s) first, then the vehicle's own braking

@@ -22,6 +22,7 @@ class ArduPilot(Autopilot):
     name = "ardupilot"
     guided_mode = "GUIDED"
     setpoint_timeout_param = "GUID_TIMEOUT"
+    setpoint_timeout_s = 3.0  # the firmware's default
     boot_settle_s = 1.0
     estimator_message = "EKF_STATUS_REPORT"
 

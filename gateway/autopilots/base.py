@@ -26,6 +26,8 @@ class Autopilot(ABC):
         The mode that takes velocity setpoints (GUIDED, OFFBOARD).
     setpoint_timeout_param : str
         The parameter after which the firmware stops acting on the last setpoint (s).
+    setpoint_timeout_s : float
+        Its default value (s), where the vehicle did not answer with its own.
     streams_before_mode : bool
         Whether setpoints must already stream when the mode is requested (PX4's OFFBOARD).
     stream_lead_s : float
@@ -37,6 +39,7 @@ class Autopilot(ABC):
     name: ClassVar[str]
     guided_mode: ClassVar[str]
     setpoint_timeout_param: ClassVar[str]
+    setpoint_timeout_s: ClassVar[float]
     streams_before_mode: ClassVar[bool] = False
     stream_lead_s: ClassVar[float] = 0.0
     boot_settle_s: ClassVar[float] = 0.0

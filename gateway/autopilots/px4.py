@@ -34,6 +34,7 @@ class PX4(Autopilot):
     name = "px4"
     guided_mode = "OFFBOARD"
     setpoint_timeout_param = "COM_OF_LOSS_T"
+    setpoint_timeout_s = 1.0  # the firmware's default
     streams_before_mode = True
     stream_lead_s = 1.0
     estimator_message = "ESTIMATOR_STATUS"
