@@ -129,7 +129,7 @@ class Vehicle:
         self.target_height: float | None = None  # altitude hold target above home (m); None: no climb
         self.last_setpoint_at = -np.inf
         self.last_command_at: float | None = None
-        self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # the newest commands sent: (time, u)
+        self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # the newest setpoints sent: (time, north-east)
         self.agent_gone_at: float | None = None
         self.holds = 0  # times the vehicle went to holding
         self._land_reason: str | None = None
@@ -158,15 +158,14 @@ class Vehicle:
             return False
         self.last_command_at = time.monotonic()
         self._send_velocity(float(u[0]), float(u[1]))
-        self.sent.append((self.last_command_at, np.array(u[:2], dtype=float)))
         return True
 
     def reckoned(self, now: float) -> tuple[np.ndarray, np.ndarray]:
         """Where a vehicle that stopped reporting is by now, shape (2,) each (m, m/s), as its autopilot
-        flies it: its last setpoint's velocity (its last reported one when it had none) until its setpoint
-        timeout (GUID_TIMEOUT, COM_OF_LOSS_T:
-        it cannot hear the gateway's hold), then braking at ``BRAKING`` to a stop - so that the others
-        keep clear of where it can be, not of where it was."""
+        flies it: at the velocity of the last setpoint it can have heard (its last reported one when it
+        had none) until its setpoint timeout (GUID_TIMEOUT, COM_OF_LOSS_T: it cannot hear the gateway's
+        hold), then braking at ``BRAKING`` to a stop - so that the others keep clear of where it can
+        be, not of where it was."""
         assert self.report is not None
         timeout = self.params.get(self.autopilot.setpoint_timeout_param, self.autopilot.setpoint_timeout_s)
         heard = [u for at, u in self.sent if at <= self.report.at + self.period]  # sent before it fell silent
@@ -362,6 +361,7 @@ class Vehicle:
             self.boot_ms, link.target[0], link.target[1], mavlink.MAV_FRAME_LOCAL_NED, VELOCITY_YAW_RATE_MASK,
             0.0, 0.0, 0.0, north, east, down, 0.0, 0.0, 0.0, 0.0, 0.0))
         self.last_setpoint_at = time.monotonic()
+        self.sent.append((self.last_setpoint_at, np.array([north, east])))
 
     def _climb(self) -> float:
         """The altitude hold's vertical velocity (m/s, NED: negative climbs)."""

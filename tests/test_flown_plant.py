@@ -57,11 +57,16 @@ def _run_with(tmp_path, *sets: str, timeout: float = 200) -> tuple[int, str, dic
     return code, err, vehicle_phases(tmp_path / "recording.msgpack"), pids
 
 
+def _failed_run(tmp_path, setting: str) -> tuple[str, dict]:
+    """A short run with one fault that fails the takeoff: the gateway's log and the vehicles' phases."""
+    code, _, phases, _ = _run_with(tmp_path, setting)
+    assert code == 1
+    return (tmp_path / "logs" / "gateway.log").read_text(), phases
+
+
 @pytest.mark.timeout(240)
 def test_a_refused_arming_names_the_vehicle_the_command_and_the_result_and_lands_the_rest(tmp_path):
-    code, err, phases, _ = _run_with(tmp_path, "vehicles.emulation.refuse_arming=[2]")
-    assert code == 1
-    gateway = (tmp_path / "logs" / "gateway.log").read_text()
+    gateway, phases = _failed_run(tmp_path, "vehicles.emulation.refuse_arming=[2]")
     assert ("vehicle 2: arming refused: MAV_CMD_COMPONENT_ARM_DISARM answered MAV_RESULT_DENIED 3 times" in gateway)
     assert phases["2"]["final"] == "failed" and "arming" in phases["2"]["phases"]
     assert "takeoff" not in phases["2"]["phases"]
@@ -72,9 +77,7 @@ def test_a_refused_arming_names_the_vehicle_the_command_and_the_result_and_lands
 
 @pytest.mark.timeout(240)
 def test_a_refused_mode_change_is_a_clear_error_and_nobody_flies(tmp_path):
-    code, _, phases, _ = _run_with(tmp_path, "vehicles.emulation.refuse_mode=[3]")
-    assert code == 1
-    gateway = (tmp_path / "logs" / "gateway.log").read_text()
+    gateway, phases = _failed_run(tmp_path, "vehicles.emulation.refuse_mode=[3]")
     assert "vehicle 3: GUIDED refused: MAV_CMD_DO_SET_MODE answered MAV_RESULT_DENIED 3 times" in gateway
     assert phases["3"]["final"] == "failed" and "arming" not in phases["3"]["phases"]
     assert all(phases[v]["final"] == "landed" and "formation" not in phases[v]["phases"] for v in ("1", "2", "4"))
@@ -82,9 +85,7 @@ def test_a_refused_mode_change_is_a_clear_error_and_nobody_flies(tmp_path):
 
 @pytest.mark.timeout(240)
 def test_a_wrong_system_id_on_the_link_names_both_ids(tmp_path):
-    code, _, phases, _ = _run_with(tmp_path, "vehicles.emulation.wrong_sysid=[4]")
-    assert code == 1
-    gateway = (tmp_path / "logs" / "gateway.log").read_text()
+    gateway, phases = _failed_run(tmp_path, "vehicles.emulation.wrong_sysid=[4]")
     assert "vehicle 4 on udpout:127.0.0.1:" in gateway
     assert "the autopilot's HEARTBEAT has system id 104, the scenario expects 4" in gateway
     assert phases["4"]["final"] == "failed"

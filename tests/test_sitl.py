@@ -153,3 +153,32 @@ def test_the_age_limit_holds_a_vehicle_whose_agent_stops_commanding(tmp_path, va
     chain = _age_limit_chain(tmp_path, variable, *extra)
     print(f"\nage-limit chain ({variable}): last command -> reported speed < 0.1 m/s in {chain * 1e3:.0f} ms")
     assert 0.5 < chain < FREEZE_S  # the age limit (0.5 s) first, then the vehicle's own braking
+
+
+@pytest.mark.timeout(420)
+def test_a_sitl_vehicle_that_stops_answering_is_reported_lost_then_heard_again_and_lands(tmp_path):
+    """The ArduCopter SITL process of vehicle 1 is frozen (SIGSTOP) mid-leg for 5 s: its link goes
+    silent. It is reported lost, heard again once it runs on, and the flight ends with both landed."""
+    env = {**os.environ, ARDUCOPTER_ENV: sitl(ARDUCOPTER_ENV)}
+    proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", env=env)
+    _, pids = wait_started(proc)
+    recording = tmp_path / "recording.msgpack"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and vehicle_phases(recording).get("1", {}).get("final") != "formation":
+        time.sleep(0.5)
+    time.sleep(4.0)
+    sitl_1 = pids[1]  # router, then the SITL instances in id order
+    os.kill(sitl_1, signal.SIGSTOP)
+    time.sleep(5.0)
+    os.kill(sitl_1, signal.SIGCONT)
+    code, _, err = finish(proc, 300)
+    assert code == 0, err[-3000:]
+    assert all_gone(pids, timeout=20.0)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    one = metrics["vehicles"]["1"]
+    lost = [e for e in one["events"] if e[1] == "lost"]
+    assert lost and "no HEARTBEAT for 3 s" in lost[0][2], one["events"]
+    after = one["events"][one["events"].index(lost[0]) + 1]
+    assert after[2] == "heard again" and after[1] in ("formation", "holding"), one["events"]
+    assert_flew_and_landed(metrics, ids=(1, 2))
+    assert metrics["safe"]

@@ -28,7 +28,8 @@ class PX4(Autopilot):
     solution, so that bit is not read). OFFBOARD is accepted only while setpoints stream (above
     2 Hz, here for a second before the request) and is left COM_OF_LOSS_T (1 s) after they stop, so
     the gateway streams from the mode request to the landing. It climbs on the streamed setpoints
-    (the gateway's altitude hold), and lands with MAV_CMD_NAV_LAND.
+    (the gateway's altitude hold), and lands with MAV_CMD_NAV_LAND. Losing the ground station's
+    HEARTBEAT for COM_DL_LOSS_T (10 s) triggers NAV_DLL_ACT, which is off by default.
     """
 
     name = "px4"

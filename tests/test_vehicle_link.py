@@ -1,0 +1,65 @@
+"""The vehicle link on each kind of pymavlink connection string, against a real peer: a UDP socket,
+and a serial line (a pseudo-terminal pair)."""
+
+import os
+import socket
+import time
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from gateway.link import LinkError, VehicleLink
+
+
+def autopilot_heartbeat(system: int) -> bytes:
+    mav = mavlink.MAVLink(None, srcSystem=system, srcComponent=1)
+    return mav.heartbeat_encode(mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 4,
+                                mavlink.MAV_STATE_STANDBY).pack(mav)
+
+
+def received(link: VehicleLink, seconds: float = 5.0) -> list:
+    out, deadline = [], time.monotonic() + seconds
+    while not out and time.monotonic() < deadline:
+        if link.wait(0.05):
+            out = link.receive()
+    return out
+
+
+@pytest.mark.timeout(20)
+def test_a_serial_link_hears_the_vehicle_and_is_heard():
+    master, slave = os.openpty()
+    link = VehicleLink(f"{os.ttyname(slave)},57600", "vehicle 3", 3)
+    try:
+        os.write(master, autopilot_heartbeat(3))
+        msgs = received(link)
+        assert [m.get_type() for m in msgs] == ["HEARTBEAT"] and link.target == (3, 1)
+        link.heartbeat()  # ours goes out on the line as MAVLink 2 (magic 0xFD)
+        assert os.read(master, 280)[:1] == b"\xfd"
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)
+
+
+@pytest.mark.timeout(20)
+def test_a_udp_link_names_both_ids_when_the_vehicle_is_another():
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
+    link = VehicleLink(f"udpout:127.0.0.1:{vehicle.getsockname()[1]}", "vehicle 2", 2)
+    try:
+        link.heartbeat()  # the vehicle learns where we are from our first datagram
+        _, gcs = vehicle.recvfrom(512)
+        vehicle.sendto(b"\x00garbage\xfd\x09", gcs)
+        vehicle.sendto(autopilot_heartbeat(7), gcs)
+        with pytest.raises(LinkError, match="has system id 7, the scenario expects 2"):
+            received(link)
+        assert link.bad_data >= 1  # the garbage was counted, not raised
+    finally:
+        link.close()
+        vehicle.close()
+
+
+@pytest.mark.timeout(20)
+def test_a_link_that_cannot_open_is_a_clear_error():
+    with pytest.raises(LinkError, match="vehicle 1: cannot open /dev/no-such-tty,57600"):
+        VehicleLink("/dev/no-such-tty,57600", "vehicle 1", 1)
