@@ -43,6 +43,7 @@ ACK_TRIES = 3  # sends of one command without an answer
 REFUSED_TRIES = 3  # attempts of a step whose command is refused
 PARAM_TIMEOUT = 3.0
 TIMEOUTS = {"connect": 30.0, "estimator": 120.0, "mode": 10.0, "arming": 5.0, "takeoff": 60.0, "landing": 120.0}
+HEARD_WITHIN = 2  # control periods after its last report in which a setpoint can still have reached a vehicle
 BRAKING = 2.5  # m/s^2: how a vehicle brakes at its setpoint timeout (ArduCopter WPNAV_ACCEL; PX4 MPC_ACC_HOR is 3)
 ON_THE_WAY_UP = 0.5  # m above home: a takeoff that answered FAILED but climbs anyway is under way
 
@@ -129,7 +130,7 @@ class Vehicle:
         self.target_height: float | None = None  # altitude hold target above home (m); None: no climb
         self.last_setpoint_at = -np.inf
         self.last_command_at: float | None = None
-        self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # the newest setpoints sent: (time, north-east)
+        self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # newest setpoints it can have heard: (time, u)
         self.agent_gone_at: float | None = None
         self.holds = 0  # times the vehicle went to holding
         self._land_reason: str | None = None
@@ -168,7 +169,7 @@ class Vehicle:
         be, not of where it was."""
         assert self.report is not None
         timeout = self.params.get(self.autopilot.setpoint_timeout_param, self.autopilot.setpoint_timeout_s)
-        heard = [u for at, u in self.sent if at <= self.report.at + self.period]  # sent before it fell silent
+        heard = [u for at, u in self.sent if at <= self.report.at + HEARD_WITHIN * self.period]
         velocity = heard[-1] if heard else self.report.v  # what it flies on: its last setpoint, else its last speed
         speed = float(np.linalg.norm(velocity))
         age = now - self.report.at
@@ -361,7 +362,8 @@ class Vehicle:
             self.boot_ms, link.target[0], link.target[1], mavlink.MAV_FRAME_LOCAL_NED, VELOCITY_YAW_RATE_MASK,
             0.0, 0.0, 0.0, north, east, down, 0.0, 0.0, 0.0, 0.0, 0.0))
         self.last_setpoint_at = time.monotonic()
-        self.sent.append((self.last_setpoint_at, np.array([north, east])))
+        if self.report is not None and self.last_setpoint_at - self.report.at <= HEARD_WITHIN * self.period:
+            self.sent.append((self.last_setpoint_at, np.array([north, east])))  # one it can still have heard
 
     def _climb(self) -> float:
         """The altitude hold's vertical velocity (m/s, NED: negative climbs)."""

@@ -37,7 +37,7 @@ from swarm.runtime.ports import free_port, free_ports
 from swarm.runtime.session import session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
-from swarm.wire import Rejected, decode_telemetry, telemetry_key
+from swarm.wire import Rejected, decode_status, decode_telemetry, status_key, telemetry_key
 
 GRACE_S = 5.0
 STALL_S = 60.0
@@ -125,6 +125,18 @@ def _wait_for_line(log: Path, text: str, proc: subprocess.Popen, timeout: float)
     raise RuntimeError(f"{log.stem} did not start: {log.read_text(errors='replace')[-500:]}")
 
 
+def _phases(rec: Recorder, ids: tuple[int, ...], swarm: str) -> str:
+    """``: vehicles 1 takeoff, 2 arming, ...`` from the flown vehicles' latest status (empty without any)."""
+    phases = []
+    for i in ids:
+        payload = rec.latest.get(status_key(swarm, i))
+        try:
+            phases.append(f"{i} {decode_status(payload, i).phase}" if payload is not None else f"{i} -")
+        except Rejected:
+            continue
+    return ": vehicles " + ", ".join(phases) if any(not p.endswith(" -") for p in phases) else ""
+
+
 def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, elapsed: float) -> str:
     xs, known = {}, set(asm.ids)
     for i in asm.ids:
@@ -136,7 +148,7 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
         except Rejected:
             continue
     if not xs:
-        return "  waiting for telemetry"
+        return "  waiting for telemetry" + _phases(rec, asm.ids, swarm)
     t = max(m.t for m in xs.values())
     err = max(float(np.linalg.norm(m.x - asm.targets[asm.ids.index(i)])) for i, m in xs.items())
     hs = " ".join(f"{i}:{float(asm.barriers.value(m.x).min()):.3f}" for i, m in xs.items()) if len(asm.barriers) else "-"
