@@ -81,6 +81,7 @@ class Gateway:
         self.latest: dict[int, TelemetryMsg] = {}
         self.positions = np.full((len(self.ids), self.n), np.nan)
         self.velocities = np.zeros((len(self.ids), self.n))
+        self.margins = np.zeros(len(self.ids))  # how far from its position a dead-reckoned vehicle can be (m)
         self.by_tick: dict[int, dict[int, TelemetryMsg]] = defaultdict(dict)
         self.last_command = {i: time.monotonic() for i in self.ids}
         self.newest_command = {i: -1 for i in self.ids}  # tick of each vehicle's newest forwarded command
@@ -130,7 +131,7 @@ class Gateway:
         self.counts["commands"] += 1
 
     def _publish(self, tels: list[TelemetryMsg], positions: np.ndarray | None = None,
-                 velocities: np.ndarray | None = None) -> None:
+                 velocities: np.ndarray | None = None, margins: np.ndarray | None = None) -> None:
         """Publish each of ``tels`` with the vehicles within reach of it.
 
         Parameters
@@ -140,6 +141,8 @@ class Gateway:
         positions, velocities : ndarray, shape (N, n), optional
             Every vehicle's newest position (m, NaN if never heard from) and velocity (m/s), in id
             order; None when the swarm does not sense (no vehicles in reach are added).
+        margins : ndarray, shape (N,), optional
+            How far from that position each can be (m; a dead-reckoned one); zeros when not given.
         """
         if positions is not None and velocities is not None and self.reach is not None and tels:
             rows = np.array([self.index[tel.id] for tel in tels])
@@ -147,7 +150,8 @@ class Gateway:
             near = (gap * gap).sum(axis=2) <= self.reach**2  # False for vehicles not heard from (NaN), silently
             near[np.arange(len(tels)), rows] = False
             for tel, row in zip(tels, near):
-                tel.others = SensedAgents(self.id_array[row], positions[row], velocities[row])
+                tel.others = SensedAgents(self.id_array[row], positions[row], velocities[row],
+                                          None if margins is None else margins[row])
         for tel in tels:
             self.telemetry_pubs[tel.id].put(encode_telemetry(tel))
         self.counts["telemetry"] += len(tels)

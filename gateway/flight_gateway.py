@@ -156,7 +156,8 @@ class FlightGateway(Gateway):
                 continue
             stale = now - report.at > STALE_REPORT_PERIODS * self.period
             # the others sense it even when its report is not sent: a silent one where its autopilot takes it
-            self.positions[a], self.velocities[a] = vehicle.reckoned(now) if stale else (report.x, report.v)
+            self.positions[a], self.velocities[a], self.margins[a] = \
+                vehicle.reckoned(now) if stale else (report.x, report.v, 0.0)
             if vehicle.phase not in ("formation", "holding"):
                 continue
             if stale:
@@ -165,7 +166,7 @@ class FlightGateway(Gateway):
             tel = TelemetryMsg(vid, k, k * self.period, report.x.copy(), report.v.copy(), self.nobody)
             self.latest[vid] = tel
             tels.append(tel)
-        self._publish(tels, self.positions, self.velocities)
+        self._publish(tels, self.positions, self.velocities, self.margins)
 
     def _land_all(self, reason: str) -> None:
         for vehicle in self.vehicles.values():

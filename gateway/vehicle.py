@@ -10,7 +10,10 @@ MAV_RESULT; the vehicle is then ``failed`` and lands if it flies.
 Setpoints are SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED with type_mask 1479: velocity and
 yaw rate (0: the heading is held, where with yaw ignored ArduCopter turns to face its direction of
 travel and adds that turn to its lag). The horizontal velocity is the agent's; the vertical one is
-the gateway's altitude hold, a proportional climb toward the vehicle's altitude above its home.
+the gateway's altitude hold, a proportional climb toward the vehicle's altitude above its home. For
+a firmware that flies velocity on its velocity estimate alone (PX4) they carry a horizontal position
+target too (type_mask 1476), integrated from the velocities (:mod:`gateway.position_anchor`); a
+hold anchors it where the vehicle is.
 
 Safety chain: an agent's command is sent on at once; when the newest is older than the age limit
 (or the agent's liveliness token is gone) the vehicle is ``holding``: zero horizontal velocity,
@@ -31,9 +34,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from gateway.autopilots.base import Autopilot
 from gateway.link import LinkError, VehicleLink, command_name, result_name
+from gateway.position_anchor import PositionAnchor
 from swarm.frames import GeoPoint, ned_of
 
 VELOCITY_YAW_RATE_MASK = 1479  # use vx, vy, vz and yaw rate; ignore position, acceleration and yaw
+ANCHORED_MASK = 1476  # use x, y as well (a position target with the velocity as feed-forward); ignore z
 ALTITUDE_GAIN = 0.8  # climb rate per metre of altitude error (1/s)
 CLIMB_LIMIT = 1.0  # m/s
 AIRBORNE_MARGIN = 0.3  # m below the flight altitude that counts as there
@@ -45,6 +50,7 @@ PARAM_TIMEOUT = 3.0
 TIMEOUTS = {"connect": 30.0, "estimator": 120.0, "mode": 10.0, "arming": 5.0, "takeoff": 60.0, "landing": 120.0}
 HEARD_WITHIN = 2  # control periods after its last report in which a setpoint can still have reached a vehicle
 BRAKING = 2.5  # m/s^2: how a vehicle brakes at its setpoint timeout (ArduCopter WPNAV_ACCEL; PX4 MPC_ACC_HOR is 3)
+RECKONING_SPREAD = 0.25  # how far a vehicle's true speed can be off its setpoint's, as a share of it
 ON_THE_WAY_UP = 0.5  # m above home: a takeoff that answered FAILED but climbs anyway is under way
 
 
@@ -131,6 +137,8 @@ class Vehicle:
         self.last_setpoint_at = -np.inf
         self.last_command_at: float | None = None
         self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # newest setpoints it can have heard: (time, u)
+        self.anchor = None if autopilot.anchor_leash is None else \
+            PositionAnchor(autopilot.anchor_leash, autopilot.anchor_integral)
         self.agent_gone_at: float | None = None
         self.holds = 0  # times the vehicle went to holding
         self._land_reason: str | None = None
@@ -161,24 +169,40 @@ class Vehicle:
         self._send_velocity(float(u[0]), float(u[1]))
         return True
 
-    def reckoned(self, now: float) -> tuple[np.ndarray, np.ndarray]:
-        """Where a vehicle that stopped reporting is by now, shape (2,) each (m, m/s), as its autopilot
-        flies it: at the velocity of the last setpoint it can have heard (its last reported one when it
+    def reckoned(self, now: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Where a vehicle that stopped reporting is by now, as its autopilot flies it, and how far
+        from there it can be.
+
+        It flies at the velocity of the last setpoint it can have heard (its last reported one when it
         had none) until its setpoint timeout (GUID_TIMEOUT, COM_OF_LOSS_T: it cannot hear the gateway's
-        hold), then braking at ``BRAKING`` to a stop - so that the others keep clear of where it can
-        be, not of where it was."""
+        hold), then brakes at ``BRAKING`` to a stop - so that the others keep clear of where it can
+        be, not of where it was. Its true velocity differs from that one by its unknown response (up
+        to ``RECKONING_SPREAD`` of the speed) and by what it was flying off its setpoint at its last
+        report (``|v - u|``), so the margin grows by both for as long as it is reckoned to fly on.
+
+        Returns
+        -------
+        x : ndarray, shape (2,)
+            Reckoned position (m).
+        v : ndarray, shape (2,)
+            Reckoned velocity (m/s).
+        margin : float
+            How far from ``x`` it can be (m): ``(RECKONING_SPREAD |u| + |v - u|) t``, with t the time
+            at the speed of ``u`` that the reckoned travel amounts to (s).
+        """
         assert self.report is not None
         timeout = self.params.get(self.autopilot.setpoint_timeout_param, self.autopilot.setpoint_timeout_s)
         heard = [u for at, u in self.sent if at <= self.report.at + HEARD_WITHIN * self.period]
         velocity = heard[-1] if heard else self.report.v  # what it flies on: its last setpoint, else its last speed
         speed = float(np.linalg.norm(velocity))
+        spread = RECKONING_SPREAD * speed + float(np.linalg.norm(self.report.v - velocity))  # m/s
         age = now - self.report.at
         if age <= timeout:
-            return self.report.x + velocity * age, velocity
+            return self.report.x + velocity * age, velocity, spread * age
         braking = min(age - timeout, speed / BRAKING)
         slowing = max(0.0, 1.0 - BRAKING * braking / max(speed, 1e-9))
         travelled = timeout + braking * (1.0 + slowing) / 2.0  # s at that speed
-        return self.report.x + velocity * travelled, velocity * slowing
+        return self.report.x + velocity * travelled, velocity * slowing, spread * travelled
 
     def begin_formation(self) -> None:
         """The flight clock has started: take the agent's commands."""
@@ -358,10 +382,15 @@ class Vehicle:
         if link is None or link.target is None:
             return
         down = self._climb()
+        now = time.monotonic()
+        mask, x, y = VELOCITY_YAW_RATE_MASK, 0.0, 0.0
+        if self.anchor is not None and self.local is not None:
+            mask = ANCHORED_MASK
+            x, y = (float(c) for c in self.anchor.target(now, self.local[:2], np.array([north, east])))
         link.send(link.mav.set_position_target_local_ned_encode(
-            self.boot_ms, link.target[0], link.target[1], mavlink.MAV_FRAME_LOCAL_NED, VELOCITY_YAW_RATE_MASK,
-            0.0, 0.0, 0.0, north, east, down, 0.0, 0.0, 0.0, 0.0, 0.0))
-        self.last_setpoint_at = time.monotonic()
+            self.boot_ms, link.target[0], link.target[1], mavlink.MAV_FRAME_LOCAL_NED, mask,
+            x, y, 0.0, north, east, down, 0.0, 0.0, 0.0, 0.0, 0.0))
+        self.last_setpoint_at = now
         if self.report is not None and self.last_setpoint_at - self.report.at <= HEARD_WITHIN * self.period:
             self.sent.append((self.last_setpoint_at, np.array([north, east])))  # one it can still have heard
 
@@ -428,6 +457,8 @@ class Vehicle:
     def _hold(self, why: str) -> None:
         self.holds += 1
         self._set_phase("holding", why)
+        if self.anchor is not None:
+            self.anchor.reset()
         self._send_velocity(0.0, 0.0)
 
     def _handle(self, msg) -> None:

@@ -22,7 +22,9 @@ firmware does over MAVLink:
   Hold after COM_OF_LOSS_T. Both values are read with PARAM_REQUEST_READ.
 
 The horizontal motion is the scenario's plant (the copter model's velocity response with its
-uncertain Lambda, bias and wind) on the setpoint's velocity, or, in the air without a fresh setpoint,
+uncertain Lambda, bias and wind) on the setpoint's velocity - plus, for a setpoint with a horizontal
+position target (type_mask 1476), the firmware's position gain times the distance to that target
+(PSC_POSXY_P, MPC_XY_P) - or, in the air without a fresh setpoint,
 on a proportional-integral position hold; the vertical motion is a first-order velocity response. Faults for
 tests: ``refuse_arming``, ``refuse_mode``, ``wrong_sysid``, ``garbage`` (ids of vehicles; the last
 sends a datagram of random bytes with every period's messages) and ``silent_after`` (vehicle id ->
@@ -65,12 +67,14 @@ class Firmware:
     timeout_s: float
     estimator_message: str
     takeoff_by_command: bool
+    position_gain: float  # 1/s: velocity per metre from a setpoint's position target (PSC_POSXY_P, MPC_XY_P)
 
 
 ARDUPILOT = Firmware("ardupilot", mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 4, 9, 4, "GUID_TIMEOUT", 3.0,
-                     "EKF_STATUS_REPORT", True)
+                     "EKF_STATUS_REPORT", True, 1.0)
 PX4 = Firmware("px4", mavlink.MAV_AUTOPILOT_PX4, 4 << 16 | 3 << 24, 6 << 16, 4 << 16 | 6 << 24, 4 << 16 | 3 << 24,
-               "COM_OF_LOSS_T", 1.0, "ESTIMATOR_STATUS", False)
+               "COM_OF_LOSS_T", 1.0, "ESTIMATOR_STATUS", False, 0.95)
+VELOCITY_ONLY, HORIZONTAL_POSITION = 0b111, 0b100  # the low bits of a type_mask: x, y, z ignored; only z ignored
 FIRMWARES = {fw.name: fw for fw in (ARDUPILOT, PX4)}
 
 
@@ -122,6 +126,7 @@ class EmulatedAutopilot:
         self.taking_off_to: float | None = None
         self.on_ground_since: float | None = 0.0
         self.velocity_target = np.zeros(2)  # horizontal, swarm frame (m/s)
+        self.position_target: np.ndarray | None = None  # a setpoint's horizontal position target, swarm frame (m)
         self.climb_target = 0.0  # m/s, up
         self.setpoint_at: float | None = None
         self.hold_at: np.ndarray | None = None  # where a position hold began (swarm frame, m)
@@ -208,14 +213,17 @@ class EmulatedAutopilot:
 
     def _setpoint(self, msg: Any, now: float) -> None:
         mask = int(msg.type_mask)
-        values = (msg.vx, msg.vy, msg.vz)
-        if mask & 0b111 != 0b111 or mask & 0b111000 or not all(map(math.isfinite, values)):
-            self.rejected_setpoints += 1  # not velocity-only, or not finite
+        positioned = mask & 0b111 == HORIZONTAL_POSITION
+        values = (msg.vx, msg.vy, msg.vz, *((msg.x, msg.y) if positioned else ()))
+        if mask & 0b111 not in (VELOCITY_ONLY, HORIZONTAL_POSITION) or mask & 0b111000 or \
+                not all(map(math.isfinite, values)):
+            self.rejected_setpoints += 1  # neither velocity-only nor with a horizontal position, or not finite
             return
         self.setpoint_at = now
         if not (self._guided() and self.armed) or self.taking_off_to is not None:
             return  # out of the guided mode, disarmed or taking off: not acted on
         self.velocity_target = np.array(values[:2], dtype=float)
+        self.position_target = np.array(values[3:], dtype=float) + self.home if positioned else None
         self.climb_target = -float(msg.vz)
 
     # ---- motion ------------------------------------------------------------------------------
@@ -231,9 +239,11 @@ class EmulatedAutopilot:
         guided = self.armed and self._guided() and fresh and self.taking_off_to is None
         if guided and self.airborne:
             self.hold_at = None
-            return self.velocity_target
+            if self.position_target is None:
+                return self.velocity_target
+            return self.velocity_target + self.fw.position_gain * (self.position_target - x)
         if not guided:  # on the ground in the guided mode the setpoint's climb still counts (PX4's takeoff)
-            self.velocity_target, self.climb_target = np.zeros(2), 0.0
+            self.velocity_target, self.climb_target, self.position_target = np.zeros(2), 0.0, None
         if self.hold_at is None:
             self.hold_at, self.hold_integral = np.array(x, dtype=float), np.zeros(2)
         if not self.airborne:

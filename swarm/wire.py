@@ -19,17 +19,18 @@ schema version, the kind and the sender id (checked against the key):
 =============  ==================================================================================
 kind           record
 =============  ==================================================================================
-``state``      ``[3, "state", id, k, t, status, n, vectors]``: x, z, Delta (n each), u (m), theta (m q)
-``cmd``        ``[3, "cmd", id, k, t, vectors]``: u (m)
-``telemetry``  ``[3, "telemetry", id, k, t, ids, vectors]``: x, velocity (n each), then the positions
-               and the velocities of the K vehicles ``ids`` in reach, each a row-major (K, n) matrix
-``stats``      ``[3, "stats", id, counters]``
-``status``     ``[3, "status", id, t, phase, detail]``: one of :data:`PHASES`, and why (free text)
+``state``      ``[4, "state", id, k, t, status, n, vectors]``: x, z, Delta (n each), u (m), theta (m q)
+``cmd``        ``[4, "cmd", id, k, t, vectors]``: u (m)
+``telemetry``  ``[4, "telemetry", id, k, t, ids, vectors]``: x, velocity (n each), then the positions
+               and the velocities of the K vehicles ``ids`` in reach, each a row-major (K, n) matrix,
+               then their margins (K; m, >= 0: how far from that position a reckoned one can be)
+``stats``      ``[4, "stats", id, counters]``
+``status``     ``[4, "status", id, t, phase, detail]``: one of :data:`PHASES`, and why (free text)
 =============  ==================================================================================
 
 ``k`` is the tick index, ``t`` the time (s), ``vectors`` one msgpack ``bin`` of little-endian
-float64 values (exact, and cheap to encode and check). Schema 3 is a record with one ``bin``
-because decoding is work that every agent does for every message of every tick: a state decodes in
+float64 values (exact, and cheap to encode and check). Schema 4 adds the margins to the telemetry
+of schema 3. A record with one ``bin`` (schema 3 on) because decoding is work that every agent does for every message of every tick: a state decodes in
 about half the time of schema 2's map with one ``bin`` per vector (and schema 2 had cut the
 telemetry of schema 1, one entry per vehicle in reach). The state carries n so that an observer
 without the scenario (``swarm monitor``) can read x and z. Decoding checks the version, every type,
@@ -48,7 +49,7 @@ import numpy as np
 
 from swarm.control.sensed import SensedAgents
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 MAX_PAYLOAD = 65536
 MAX_OTHERS = 256
 FUTURE_TICKS = 2  # how far past the receiver's newest reference tick a message's tick may be
@@ -198,7 +199,8 @@ def encode_command(m: CommandMsg) -> bytes:
 
 
 def encode_telemetry(m: TelemetryMsg) -> bytes:
-    return _pack("telemetry", m.id, m.k, m.t, m.others.ids.tolist(), _floats(m.x, m.v, m.others.x, m.others.v))
+    others = m.others
+    return _pack("telemetry", m.id, m.k, m.t, others.ids.tolist(), _floats(m.x, m.v, others.x, others.v, others.margin))
 
 
 def encode_stats(m: StatsMsg) -> bytes:
@@ -311,9 +313,14 @@ def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> Te
     if len(distinct) != len(ids) or not distinct <= known or sender in distinct:
         raise Rejected("bad_others")
     k, t = _tick(k), _time(t)
-    flat = _vectors(raw, 2 * n * (1 + len(ids)))
-    others = flat[2 * n:].reshape(2, len(ids), n)  # positions, then velocities
-    return TelemetryMsg(msg_id, k, t, flat[:n], flat[n:2 * n], SensedAgents(np.array(ids, dtype=int), others[0], others[1]))
+    count = len(ids)
+    flat = _vectors(raw, 2 * n * (1 + count) + count)
+    others = flat[2 * n:2 * n * (1 + count)].reshape(2, count, n)  # positions, then velocities
+    margin = flat[2 * n * (1 + count):]
+    if (margin < 0.0).any():
+        raise Rejected("bad_margin")
+    return TelemetryMsg(msg_id, k, t, flat[:n], flat[n:2 * n],
+                        SensedAgents(np.array(ids, dtype=int), others[0], others[1], margin))
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:

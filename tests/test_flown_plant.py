@@ -104,7 +104,7 @@ def test_garbage_bytes_on_a_link_are_counted_and_the_flight_goes_on(tmp_path):
 
 @pytest.mark.timeout(240)
 def test_a_vehicle_that_goes_silent_is_reported_lost_and_the_others_fly_on(tmp_path):
-    code, err, phases, _ = _run_with(tmp_path, 'vehicles.emulation.silent_after={"2" = 6.0}',
+    code, err, phases, _ = _run_with(tmp_path, 'vehicles.emulation.silent_after={"2" = 10.0}',
                                      "simulation.duration=12")
     assert code == 0, err[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
@@ -113,9 +113,9 @@ def test_a_vehicle_that_goes_silent_is_reported_lost_and_the_others_fly_on(tmp_p
     assert any(event[1] == "lost" and "no HEARTBEAT for 3 s" in event[2] for event in two["events"])
     assert two["final"] == "failed" and "no COMMAND_ACK" in two["detail"]  # it cannot be told to land
     assert_flew_and_landed(metrics, ids=(1, 3, 4))
-    # Not asserted: the pair distance to it. The others keep clear of where it is dead-reckoned to fly
-    # on (its last setpoint, then braking), but its true flight differs by its unknown Lambda, bias and
-    # wind: 6.0-6.3 m in five runs, 1.6 m and 0.8 m in two (radius 2 m).
+    # the others kept clear of it by the plant's truth: of where it was dead-reckoned to fly on (its
+    # last setpoint, then braking) by the safety radius plus a margin for its unknown Lambda, bias, wind
+    assert metrics["min_interagent_distance"] >= metrics["safety_radius"] and metrics["safe"]
 
 
 @pytest.mark.timeout(240)

@@ -110,7 +110,8 @@ def hostile_telemetry(vid: int) -> list[bytes]:
 
     other = vid % 4 + 1
     variants = [record(vectors=vec(1e308 * 10, 0.0, 0.0, 0.0)), record(id=vid + 1), record(ids=(99,), vectors=vec(*[0.0] * 8)),
-                record(ids=(other,), vectors=vec(0.0, 0.0, 0.0, 0.0, float("nan"), 0.0, 0.0, 0.0)), record(ids="many"),
+                record(ids=(other,), vectors=vec(0.0, 0.0, 0.0, 0.0, float("nan"), 0.0, 0.0, 0.0, 0.0)), record(ids="many"),
+                record(ids=(other,), vectors=vec(0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, -1.0)),  # a negative margin
                 record(k=10**9)]  # a tick from the far future must not become the agent's clock
     return list(HOSTILE.values()) + variants
 

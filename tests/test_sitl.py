@@ -78,23 +78,17 @@ def test_copter_4_flies_on_four_arducopter_sitl_instances(tmp_path):
     assert_flew_and_landed(metrics)
 
 
-PX4_SIH_FORMATION_ERROR = 2.0  # m: see the test
-
-
 @pytest.mark.timeout(480)
 def test_px4_4_flies_on_four_px4_sitl_instances(tmp_path):
-    """Connect -> OFFBOARD -> armed -> airborne -> formation -> landed -> disarmed, safe, nothing left.
+    """Connect -> OFFBOARD -> armed -> airborne -> formation -> landed -> disarmed, safe, error < 0.5 m,
+    nothing left.
 
-    The formation is reached (error from ~45 m down to the wander below within ~40 s) but does not
-    hold under 0.5 m: in PX4's SIH the vehicles' own position estimates wander by 0.3-2 m over tens of
-    seconds, identically in every instance (its simulated GPS noise has one seed), moving up to
-    0.7 m/s faster or slower over 5 s windows than their own velocity estimates say. Until that is
-    removed or rejected, this test holds the formation to ``PX4_SIH_FORMATION_ERROR``.
+    PX4 flies velocity setpoints on its velocity estimate, which in SIH is off the truth by up to
+    0.5 m/s for seconds; the gateway anchors them in position (``gateway.position_anchor``), without
+    which the formation's error moved between 0.3 and 1.7 m over its last 20 s.
     """
-    metrics = fly(SCENARIOS / "sitl" / "px4_4.toml", tmp_path, PX4_ENV, *FORMATION_TIME)
-    assert metrics["safe"] and metrics["min_h"] > 0.0
-    assert metrics["min_interagent_distance"] >= 2.0
-    assert metrics["final_formation_error"] < PX4_SIH_FORMATION_ERROR
+    metrics = fly(SCENARIOS / "sitl" / "px4_4.toml", tmp_path, PX4_ENV)  # its 80 s: ~45 s to reach the formation
+    assert_safe_formation(metrics)
     assert_flew_and_landed(metrics)
 
 

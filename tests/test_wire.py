@@ -58,6 +58,13 @@ def test_round_trips():
     three = sensed({2: ([1.0, 2.0], [3.0, 4.0]), 5: ([-1.0, 0.5], [0.0, -2.0])})
     both = decode_telemetry(encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), three)), 1, 2, {1, 2, 5})
     assert both.others.ids.tolist() == [2, 5]
+    assert np.array_equal(both.others.margin, [0.0, 0.0])  # measured positions
+    reckoned = SensedAgents(np.array([2]), np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]]), np.array([1.25]))
+    back = decode_telemetry(encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), reckoned)), 1, 2, {1, 2})
+    assert np.array_equal(back.others.margin, [1.25]) and np.array_equal(back.others.without(2).margin, np.zeros(0))
+    negative = SensedAgents(np.array([2]), np.array([[1.0, 2.0]]), np.array([[3.0, 4.0]]), np.array([-0.5]))
+    with pytest.raises(Rejected, match="bad_margin"):
+        decode_telemetry(encode_telemetry(TelemetryMsg(1, 3, 0.06, np.zeros(2), np.zeros(2), negative)), 1, 2, {1, 2})
     assert np.array_equal(both.others.x, three.x) and np.array_equal(both.others.v, three.v)
 
 
@@ -105,12 +112,13 @@ def test_telemetry_rejects_unknown_vehicles_itself_and_bad_entries():
             decode_telemetry(payload, 1, 2, {1, 2})
     record = msgpack.unpackb(tel({2: ([1.0, 1.0], [0.0, 0.0])}))
     own = vec(0.0, 0.0, 0.0, 0.0)  # x and velocity
-    for ids, vectors, reason in (([2], own + vec(1.0, 1.0, 0.0), "bad_vectors"),  # a short matrix
+    for ids, vectors, reason in (([2], own + vec(1.0, 1.0, 0.0, 0.0), "bad_vectors"),  # no margin
                                  ([2, 2], own + vec(*[1.0] * 8), "bad_others"),  # twice the same
                                  ([True], own + vec(1.0, 1.0, 0.0, 0.0), "bad_others"),
                                  ([2.0], own + vec(1.0, 1.0, 0.0, 0.0), "bad_others"),
                                  ("many", own, "bad_others"),
-                                 ([2], own + vec(float("nan"), 1.0, 0.0, 0.0), "not_finite")):
+                                 ([2], own + vec(float("nan"), 1.0, 0.0, 0.0, 0.0), "not_finite"),
+                                 ([2], own + vec(1.0, 1.0, 0.0, 0.0, float("inf")), "not_finite")):
         with pytest.raises(Rejected, match=reason):
             decode_telemetry(msgpack.packb(record[:5] + [ids, vectors]), 1, 2, {1, 2})
 

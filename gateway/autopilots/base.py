@@ -34,6 +34,12 @@ class Autopilot(ABC):
         How long they must have streamed by then (s).
     boot_settle_s : float
         How long to wait after the vehicle's first HOME_POSITION before asking for a mode (s).
+    anchor_leash : float or None
+        For a firmware that flies velocity setpoints on its velocity estimate alone: the leash (m) of
+        the position target the gateway integrates from them (:mod:`gateway.position_anchor`); None
+        where the firmware anchors them itself.
+    anchor_integral : float
+        The integral gain of that position target (1/s).
     """
 
     name: ClassVar[str]
@@ -43,6 +49,8 @@ class Autopilot(ABC):
     streams_before_mode: ClassVar[bool] = False
     stream_lead_s: ClassVar[float] = 0.0
     boot_settle_s: ClassVar[float] = 0.0
+    anchor_leash: ClassVar[float | None] = None
+    anchor_integral: ClassVar[float] = 0.0
     estimator_message: ClassVar[str]
 
     def message_rates(self, position_hz: float) -> dict[int, float]:

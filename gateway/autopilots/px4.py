@@ -30,6 +30,13 @@ class PX4(Autopilot):
     the gateway streams from the mode request to the landing. It climbs on the streamed setpoints
     (the gateway's altitude hold), and lands with MAV_CMD_NAV_LAND. Losing the ground station's
     HEARTBEAT for COM_DL_LOSS_T (10 s) triggers NAV_DLL_ACT, which is off by default.
+
+    A velocity-only setpoint is flown on PX4's velocity estimate alone, which in SIH strays from its
+    position estimate by up to 0.5 m/s for seconds at a time; the setpoints therefore carry a
+    position target integrated from the velocities (:mod:`gateway.position_anchor`), which PX4 flies
+    with the velocity as feed-forward (MPC_XY_P = 0.95/s on the position error), and whose integral
+    (0.5/s) takes up the part of that error that lasts. The 1 m leash corrects a drift of up to
+    0.95 m/s.
     """
 
     name = "px4"
@@ -39,6 +46,8 @@ class PX4(Autopilot):
     streams_before_mode = True
     stream_lead_s = 1.0
     estimator_message = "ESTIMATOR_STATUS"
+    anchor_leash = 1.0
+    anchor_integral = 0.5
 
     def message_rates(self, position_hz: float) -> dict[int, float]:
         return {**super().message_rates(position_hz), mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 2.0}

@@ -34,7 +34,9 @@ class NeighbourData:
 
 @dataclass(frozen=True)
 class PairSafety:
-    """Inter-agent barrier h_ij = ||z_i - x_j||^2 - D^2 against every agent within ``sensing_radius``.
+    """Inter-agent barrier h_ij = ||z_i - x_j||^2 - (D + m_j)^2 against every agent within ``sensing_radius``,
+    with m_j the margin of a position that is reckoned, not measured (:class:`SensedAgents`; like the
+    other's motion without ``use_velocity``, its growth is not in the condition).
 
     Attributes
     ----------
@@ -301,7 +303,7 @@ class AgentController:
         near = squared <= pairs.sensing_radius**2
         if not near.any():
             return None
-        h = squared[near] - pairs.distance**2
+        h = squared[near] - (pairs.distance + sensed.margin[near]) ** 2  # a reckoned one: D + its margin
         grad = 2.0 * diff[near]
         carried = 0.0
         if pairs.use_velocity:

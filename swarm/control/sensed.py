@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -18,11 +18,20 @@ class SensedAgents:
         Positions (m).
     v : ndarray, shape (K, n)
         Velocities (m/s).
+    margin : ndarray, shape (K,)
+        How far from ``x`` each can be (m, >= 0): 0 for a measured position, more for one that is
+        reckoned (a vehicle that stopped reporting). The pair barrier keeps D + margin from ``x``.
+        Zeros when not given.
     """
 
     ids: np.ndarray
     x: np.ndarray
     v: np.ndarray
+    margin: np.ndarray = field(default=None)  # type: ignore[assignment]  # zeros, set after init
+
+    def __post_init__(self) -> None:
+        if self.margin is None:
+            object.__setattr__(self, "margin", np.zeros(len(self.ids)))
 
     @classmethod
     def nobody(cls, n: int) -> SensedAgents:
@@ -35,4 +44,4 @@ class SensedAgents:
     def without(self, agent_id: int) -> SensedAgents:
         """The same agents but ``agent_id`` (an agent does not sense itself)."""
         keep = self.ids != agent_id
-        return SensedAgents(self.ids[keep], self.x[keep], self.v[keep])
+        return SensedAgents(self.ids[keep], self.x[keep], self.v[keep], self.margin[keep])
