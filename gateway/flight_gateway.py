@@ -57,7 +57,8 @@ class FlightGateway(Gateway):
         self.ticks = int(round(s.simulation.duration / self.period))
         self.vehicles = {
             a.id: Vehicle(a.id, url, autopilot_named(v.autopilot_of(a)), v.sysid_of(a), v.altitude_of(a),
-                          v.origin.point(), self.period, command_age_limit, v.heartbeat_timeout, self._on_status)
+                          v.origin.point(), self.period, command_age_limit, v.heartbeat_timeout, v.anchor_setpoints,
+                          self._on_status)
             for a, url in zip(agents_in_order(s), links)}
         self.land_after = v.agent_lost_land_after
         self.landing_timeout = v.landing_timeout

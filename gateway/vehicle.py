@@ -11,9 +11,9 @@ Setpoints are SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED with type_mas
 yaw rate (0: the heading is held, where with yaw ignored ArduCopter turns to face its direction of
 travel and adds that turn to its lag). The horizontal velocity is the agent's; the vertical one is
 the gateway's altitude hold, a proportional climb toward the vehicle's altitude above its home. For
-a firmware that flies velocity on its velocity estimate alone (PX4) they carry a horizontal position
-target too (type_mask 1476), integrated from the velocities (:mod:`gateway.position_anchor`); a
-hold anchors it where the vehicle is.
+a firmware that flies velocity on its velocity estimate alone (PX4) they can carry a horizontal
+position target too (type_mask 1476; ``vehicles.anchor_setpoints``), integrated from the velocities
+(:mod:`gateway.position_anchor`); a hold anchors it where the vehicle is.
 
 Safety chain: an agent's command is sent on at once; when the newest is older than the age limit
 (or the agent's liveliness token is gone) the vehicle is ``holding``: zero horizontal velocity,
@@ -106,12 +106,15 @@ class Vehicle:
         A command older than this is not acted on (s).
     heartbeat_timeout : float
         No HEARTBEAT for this long: the vehicle is lost (s).
+    anchor : bool
+        Anchor the setpoints in position (:mod:`gateway.position_anchor`) where the autopilot has an
+        anchor leash (PX4); ignored for one that anchors them itself.
     on_status : callable
         ``on_status(vid, phase, detail)`` at every change of phase (from this vehicle's thread).
     """
 
     def __init__(self, vid: int, url: str, autopilot: Autopilot, system_id: int, altitude: float, origin: GeoPoint,
-                 period: float, age_limit: float, heartbeat_timeout: float,
+                 period: float, age_limit: float, heartbeat_timeout: float, anchor: bool,
                  on_status: Callable[[int, str, str], None]):
         self.id, self.url, self.autopilot, self.system_id = vid, url, autopilot, system_id
         self.name = f"vehicle {vid}"
@@ -137,8 +140,8 @@ class Vehicle:
         self.last_setpoint_at = -np.inf
         self.last_command_at: float | None = None
         self.sent: deque[tuple[float, np.ndarray]] = deque(maxlen=8)  # newest setpoints it can have heard: (time, u)
-        self.anchor = None if autopilot.anchor_leash is None else \
-            PositionAnchor(autopilot.anchor_leash, autopilot.anchor_integral)
+        self.anchor = None if autopilot.anchor_leash is None or not anchor else \
+            PositionAnchor(autopilot.anchor_leash, autopilot.anchor_integral, autopilot.anchor_integral_limit)
         self.agent_gone_at: float | None = None
         self.holds = 0  # times the vehicle went to holding
         self._land_reason: str | None = None

@@ -82,6 +82,9 @@ class VehiclesSpec(StrictModel):
     agent_lost_land_after: float = Field(5.0, ge=0.0)
     landing_timeout: float = Field(150.0, gt=0.0)
     estimator_delay: float = Field(2.0, ge=0.0)
+    anchor_setpoints: bool = Field(False, description="velocity setpoints carry a position target integrated from "
+                                                      "them, for autopilots that fly velocity on their velocity "
+                                                      "estimate alone (PX4); gateway/position_anchor.py")
     emulation: EmulationSpec = EmulationSpec()
 
     def default_autopilot(self) -> str:

@@ -49,12 +49,15 @@ def test_a_vehicle_that_does_not_follow_keeps_its_target_on_the_leash_and_a_rese
 
 
 @pytest.mark.timeout(10)
-def test_the_integral_takes_up_a_lasting_velocity_error_and_the_vehicle_ends_on_its_commanded_position():
-    """A vehicle that flies u + K_p (target - x) + d (its velocity estimate off by -d) holds
-    x = p with I = -d / K_p in steady state, where a proportional loop alone leaves x - p = d / K_p."""
-    k_p, d, dt = 0.95, np.array([0.4, -0.2]), 0.05
-    for gain, expected_offset in ((0.5, np.zeros(2)), (0.0, d / k_p)):
-        anchor, x = PositionAnchor(leash=1.0, integral_gain=gain), np.array([5.0, 5.0])
+@pytest.mark.parametrize("d", [[0.4, -0.2], [1.2, -0.5]], ids=["small", "beyond the leash"])
+def test_the_integral_takes_up_a_lasting_velocity_error_and_the_vehicle_ends_on_its_commanded_position(d):
+    """A vehicle that flies u + K_p (target - x) + d (its velocity estimate off by -d, or wind) holds
+    x = p with I = -d / K_p in steady state - also for |d| > K_p * leash, which the leash alone cannot
+    take up - where a proportional loop alone leaves x - p = d / K_p."""
+    k_p, d, dt = 0.95, np.array(d), 0.05
+    cases = [(0.5, np.zeros(2))] + ([(0.0, d / k_p)] if np.linalg.norm(d) / k_p < 1.0 else [])
+    for gain, expected_offset in cases:
+        anchor, x = PositionAnchor(leash=1.0, integral_gain=gain, integral_limit=2.0), np.array([5.0, 5.0])
         for step in range(int(60.0 / dt)):  # 60 s of hovering: u = 0, so p stays at the start
             target = anchor.target(step * dt, x, np.zeros(2))
             x = x + (k_p * (target - x) + d) * dt
@@ -88,7 +91,7 @@ def vehicle_setpoints(autopilot: str) -> tuple[list, list[tuple[float, float]]]:
     peer.bind(("127.0.0.1", 0))
     peer.settimeout(5.0)
     vehicle = Vehicle(1, f"udpout:127.0.0.1:{peer.getsockname()[1]}", autopilot_named(autopilot), 1, 5.0,
-                      GeoPoint(47.0, 8.0), 0.05, 0.5, 3.0, lambda *_: None)
+                      GeoPoint(47.0, 8.0), 0.05, 0.5, 3.0, True, lambda *_: None)
     vehicle.link = VehicleLink(vehicle.url, vehicle.name, 1)  # no sequence thread: the test is the vehicle
     parser = mavlink.MAVLink(None)
     try:

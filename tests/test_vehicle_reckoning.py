@@ -11,7 +11,7 @@ from swarm.frames import GeoPoint
 
 def silent_vehicle(autopilot: str) -> Vehicle:
     vehicle = Vehicle(1, "udpout:127.0.0.1:9", autopilot_named(autopilot), 1, 5.0, GeoPoint(0.0, 0.0), 0.05, 0.5, 3.0,
-                      lambda *_: None)
+                      False, lambda *_: None)
     vehicle.report = Report(100.0, np.array([1.0, 2.0]), np.array([4.0, 0.0]), 5.0)
     return vehicle
 

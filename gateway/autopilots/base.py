@@ -40,6 +40,8 @@ class Autopilot(ABC):
         where the firmware anchors them itself.
     anchor_integral : float
         The integral gain of that position target (1/s).
+    anchor_integral_limit : float
+        The largest its integral grows (m).
     """
 
     name: ClassVar[str]
@@ -51,6 +53,7 @@ class Autopilot(ABC):
     boot_settle_s: ClassVar[float] = 0.0
     anchor_leash: ClassVar[float | None] = None
     anchor_integral: ClassVar[float] = 0.0
+    anchor_integral_limit: ClassVar[float] = 0.0
     estimator_message: ClassVar[str]
 
     def message_rates(self, position_hz: float) -> dict[int, float]:

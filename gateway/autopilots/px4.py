@@ -32,11 +32,11 @@ class PX4(Autopilot):
     HEARTBEAT for COM_DL_LOSS_T (10 s) triggers NAV_DLL_ACT, which is off by default.
 
     A velocity-only setpoint is flown on PX4's velocity estimate alone, which in SIH strays from its
-    position estimate by up to 0.5 m/s for seconds at a time; the setpoints therefore carry a
-    position target integrated from the velocities (:mod:`gateway.position_anchor`), which PX4 flies
+    position estimate by up to 0.5 m/s for seconds at a time; with ``vehicles.anchor_setpoints`` the
+    setpoints carry a position target integrated from the velocities (:mod:`gateway.position_anchor`), which PX4 flies
     with the velocity as feed-forward (MPC_XY_P = 0.95/s on the position error), and whose integral
-    (0.5/s) takes up the part of that error that lasts. The 1 m leash corrects a drift of up to
-    0.95 m/s.
+    (0.5/s, up to 1 m) takes up the part of that error that lasts, up to 0.95 m/s. The 1 m leash
+    bounds the catch-up.
     """
 
     name = "px4"
@@ -48,6 +48,7 @@ class PX4(Autopilot):
     estimator_message = "ESTIMATOR_STATUS"
     anchor_leash = 1.0
     anchor_integral = 0.5
+    anchor_integral_limit = 1.0
 
     def message_rates(self, position_hz: float) -> dict[int, float]:
         return {**super().message_rates(position_hz), mavlink.MAVLINK_MSG_ID_ESTIMATOR_STATUS: 2.0}
