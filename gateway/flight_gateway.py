@@ -191,6 +191,7 @@ class FlightGateway(Gateway):
             if vehicle.link is not None:
                 self.rejected["bad_data"] += vehicle.link.bad_data
                 self.rejected["foreign_system"] += vehicle.link.foreign
+                self.rejected["unknown_message"] += vehicle.link.unknown
         self.rejected += Counter()  # drop the zero counts
         for sub in self.subscribers:
             sub.undeclare()

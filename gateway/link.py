@@ -79,6 +79,7 @@ class VehicleLink:
         self.target: tuple[int, int] | None = None
         self.bad_data = 0
         self.foreign = 0  # messages from another system on the link, dropped
+        self.unknown = 0  # messages whose id the dialect lacks (PX4's events interface: 410, 411), dropped
         self.closed = False
         self._send_lock = threading.Lock()
 
@@ -137,6 +138,9 @@ class VehicleLink:
         return good
 
     def _from_target(self, msg: Any) -> bool:
+        if isinstance(msg, mavlink.MAVLink_unknown):  # pymavlink gives it no header: not a foreign system
+            self.unknown += 1
+            return False
         if self.target is None:
             if not is_autopilot_heartbeat(msg):
                 return False

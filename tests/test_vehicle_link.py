@@ -63,3 +63,23 @@ def test_a_udp_link_names_both_ids_when_the_vehicle_is_another():
 def test_a_link_that_cannot_open_is_a_clear_error():
     with pytest.raises(LinkError, match="vehicle 1: cannot open /dev/no-such-tty,57600"):
         VehicleLink("/dev/no-such-tty,57600", "vehicle 1", 1)
+
+
+@pytest.mark.timeout(20)
+def test_a_message_the_dialect_does_not_know_is_counted_as_unknown_not_as_another_system():
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
+    link = VehicleLink(f"udpout:127.0.0.1:{vehicle.getsockname()[1]}", "vehicle 2", 2)
+    try:
+        link.heartbeat()
+        _, gcs = vehicle.recvfrom(512)
+        vehicle.sendto(autopilot_heartbeat(2), gcs)
+        assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
+        # PX4's EVENT (id 410), which ardupilotmega lacks: pymavlink gives it system 0
+        vehicle.sendto(bytes([0xFD, 4, 0, 0, 0, 2, 1]) + (410).to_bytes(3, "little") + bytes(4) + b"\x00\x00", gcs)
+        vehicle.sendto(autopilot_heartbeat(2), gcs)
+        assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
+        assert (link.unknown, link.foreign, link.bad_data) == (1, 0, 0)
+    finally:
+        link.close()
+        vehicle.close()
