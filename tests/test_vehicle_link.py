@@ -41,22 +41,30 @@ def test_a_serial_link_hears_the_vehicle_and_is_heard():
         os.close(slave)
 
 
-@pytest.mark.timeout(20)
-def test_a_udp_link_names_both_ids_when_the_vehicle_is_another():
+@pytest.fixture
+def udp_vehicle():
+    """A UDP socket as vehicle 2's autopilot, the link to it (expecting system 2) and the link's address,
+    learnt from its first datagram; both closed after the test."""
     vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     vehicle.bind(("127.0.0.1", 0))
     link = VehicleLink(f"udpout:127.0.0.1:{vehicle.getsockname()[1]}", "vehicle 2", 2)
     try:
         link.heartbeat()  # the vehicle learns where we are from our first datagram
         _, gcs = vehicle.recvfrom(512)
-        vehicle.sendto(b"\x00garbage\xfd\x09", gcs)
-        vehicle.sendto(autopilot_heartbeat(7), gcs)
-        with pytest.raises(LinkError, match="has system id 7, the scenario expects 2"):
-            received(link)
-        assert link.bad_data >= 1  # the garbage was counted, not raised
+        yield vehicle, link, gcs
     finally:
         link.close()
         vehicle.close()
+
+
+@pytest.mark.timeout(20)
+def test_a_udp_link_names_both_ids_when_the_vehicle_is_another(udp_vehicle):
+    vehicle, link, gcs = udp_vehicle
+    vehicle.sendto(b"\x00garbage\xfd\x09", gcs)
+    vehicle.sendto(autopilot_heartbeat(7), gcs)
+    with pytest.raises(LinkError, match="has system id 7, the scenario expects 2"):
+        received(link)
+    assert link.bad_data >= 1  # the garbage was counted, not raised
 
 
 @pytest.mark.timeout(20)
@@ -66,20 +74,12 @@ def test_a_link_that_cannot_open_is_a_clear_error():
 
 
 @pytest.mark.timeout(20)
-def test_a_message_the_dialect_does_not_know_is_counted_as_unknown_not_as_another_system():
-    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    vehicle.bind(("127.0.0.1", 0))
-    link = VehicleLink(f"udpout:127.0.0.1:{vehicle.getsockname()[1]}", "vehicle 2", 2)
-    try:
-        link.heartbeat()
-        _, gcs = vehicle.recvfrom(512)
-        vehicle.sendto(autopilot_heartbeat(2), gcs)
-        assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
-        # PX4's EVENT (id 410), which ardupilotmega lacks: pymavlink gives it system 0
-        vehicle.sendto(bytes([0xFD, 4, 0, 0, 0, 2, 1]) + (410).to_bytes(3, "little") + bytes(4) + b"\x00\x00", gcs)
-        vehicle.sendto(autopilot_heartbeat(2), gcs)
-        assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
-        assert (link.unknown, link.foreign, link.bad_data) == (1, 0, 0)
-    finally:
-        link.close()
-        vehicle.close()
+def test_a_message_the_dialect_does_not_know_is_counted_as_unknown_not_as_another_system(udp_vehicle):
+    vehicle, link, gcs = udp_vehicle
+    vehicle.sendto(autopilot_heartbeat(2), gcs)
+    assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
+    # PX4's EVENT (id 410), which ardupilotmega lacks: pymavlink gives it system 0
+    vehicle.sendto(bytes([0xFD, 4, 0, 0, 0, 2, 1]) + (410).to_bytes(3, "little") + bytes(4) + b"\x00\x00", gcs)
+    vehicle.sendto(autopilot_heartbeat(2), gcs)
+    assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
+    assert (link.unknown, link.foreign, link.bad_data) == (1, 0, 0)
