@@ -60,8 +60,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"simulating {asm.scenario.name} ({len(asm.ids)} agents, law {asm.scenario.controller.law}, "
               f"{asm.scenario.simulation.duration:g} s)")
     metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots)
-    keys = ("safe", "min_h", "collided_agents", "final_formation_error", "final_equilibrium_error",
-            "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
+    keys = ("safe", "min_h", "collided_agents", "final_formation_error", "settled_formation_error",
+            "final_equilibrium_error", "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
             "diverged", "wall_time_s")
     print(json.dumps({k: metrics[k] for k in keys}, indent=2))
     print(f"wrote {out}/metrics.json, timeseries.npz" + ("" if args.no_plots else ", trajectories.png, barrier.png, formation_error.png"))

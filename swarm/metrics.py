@@ -8,6 +8,30 @@ import numpy as np
 
 from swarm.sim.timeseries import TimeSeries
 
+SETTLED_WINDOW = 5.0  # s: the end of the run over which the settled formation error averages the positions
+
+
+def settled_error(t: np.ndarray, x: np.ndarray, targets: np.ndarray, window: float = SETTLED_WINDOW) -> float:
+    """max_i ||mean(x_i) - x*_i|| over the samples of the last ``window`` seconds (m).
+
+    The formation's hold accuracy apart from zero-mean noise in the positions: a vehicle whose
+    reported position jitters by +-a around its target has a final error up to a and a settled error
+    near 0, one that holds an offset d has d for both.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Sample times (s), ascending; the last is the end of the run.
+    x : ndarray, shape (K, N, n)
+        Positions (m).
+    targets : ndarray, shape (N, n)
+        x* (m).
+    window : float
+        Length of the end of the run averaged over (s), > 0; a shorter run is averaged whole.
+    """
+    recent = x[t >= t[-1] - window]
+    return float(np.linalg.norm(recent.mean(axis=0) - targets, axis=-1).max())
+
 
 def settle_time(t: np.ndarray, error: np.ndarray, fraction: float) -> float | None:
     """Earliest time after which ``error`` stays within ``fraction`` of its initial value.
@@ -85,6 +109,7 @@ def compute_metrics(
         "min_h_per_agent": per_agent,
         "collided_agents": collided,
         "final_formation_error": float(err[-1]),
+        "settled_formation_error": settled_error(t, np.append(series.x, final_x[None], axis=0), series.targets),
         "final_equilibrium_error": float(np.linalg.norm(final_x - reference_equilibrium, axis=-1).max()),
         "settle_time_5pct": settle_time(t, err, 0.05),
         "settle_time_1pct": settle_time(t, err, 0.01),

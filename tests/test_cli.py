@@ -27,9 +27,9 @@ def test_sim_writes_metrics_series_and_plots(tmp_path: Path):
     assert proc.returncode == 0, proc.stderr
     assert "t =    1.0 s" in proc.stdout
     metrics = json.loads((out / "metrics.json").read_text())
-    for key in ("safe", "min_h", "min_h_per_agent", "collided_agents", "final_formation_error", "settle_time_5pct",
-                "settle_time_1pct", "min_interagent_distance", "max_abs_u", "qp_solves", "qp_infeasible", "diverged",
-                "final_positions"):
+    for key in ("safe", "min_h", "min_h_per_agent", "collided_agents", "final_formation_error",
+                "settled_formation_error", "settle_time_5pct", "settle_time_1pct", "min_interagent_distance",
+                "max_abs_u", "qp_solves", "qp_infeasible", "diverged", "final_positions"):
         assert key in metrics
     assert set(metrics["final_positions"]) == {"1", "2", "3", "4"}
     for name in ("timeseries.npz", "trajectories.png", "barrier.png", "formation_error.png"):

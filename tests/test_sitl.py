@@ -65,10 +65,11 @@ def _alive_below(folder: Path) -> list[int]:
     return found
 
 
-def assert_safe_formation(metrics: dict) -> None:
+def assert_safe_formation(metrics: dict, final_error: float = 0.5) -> None:
     assert metrics["safe"] and metrics["min_h"] > 0.0  # from the vehicles' own reports, every tick of the flight
     assert metrics["min_interagent_distance"] >= 2.0  # the scenario's safety radius
-    assert metrics["final_formation_error"] < 0.5
+    assert metrics["settled_formation_error"] < 0.5  # each vehicle's mean position over the last 5 s
+    assert metrics["final_formation_error"] < final_error  # the last tick's reports
 
 
 @pytest.mark.timeout(480)
@@ -78,7 +79,7 @@ def test_copter_4_flies_on_four_arducopter_sitl_instances(tmp_path):
     assert_flew_and_landed(metrics)
 
 
-PX4_SIH_FORMATION_ERROR = 1.0  # m: see the test
+PX4_SIH_REPORT_JITTER = 1.0  # m: the bound on a single tick's formation error on PX4 SIH, see the test
 
 
 @pytest.mark.timeout(480)
@@ -86,15 +87,15 @@ def test_px4_4_flies_on_four_px4_sitl_instances(tmp_path):
     """Connect -> OFFBOARD -> armed -> airborne -> formation -> landed -> disarmed, safe, nothing left.
 
     PX4 flies velocity setpoints on its velocity estimate, which in SIH is off the truth by up to
-    0.5 m/s for seconds; px4_4 anchors them in position (``gateway.position_anchor``). The formation's
-    error over its last 20 s then has a median of 0.23-0.36 m, but single ticks reach 0.5-0.6 m (the
-    estimate's own jitter), so the final error was 0.11-0.53 m in nine runs: this test holds it to
-    ``PX4_SIH_FORMATION_ERROR`` (velocity-only setpoints: 0.5-1.7 m over the last 20 s).
+    0.5 m/s for seconds; px4_4 anchors them in position (``gateway.position_anchor``). Held in
+    formation, each vehicle's reported position then jitters around its target by 0.05-0.3 m (standard
+    deviation per axis, at about 1 Hz) with a mean within 0.04 m of it over the last 20 s: the settled
+    error (5 s means) was 0.10-0.19 m in four runs, while the last tick alone, the largest of four
+    such jitters, was 0.11-0.75 m over thirteen. This test holds the settled error to 0.5 m like ArduCopter's, and
+    the last tick to ``PX4_SIH_REPORT_JITTER``.
     """
     metrics = fly(SCENARIOS / "sitl" / "px4_4.toml", tmp_path, PX4_ENV)  # its 80 s: ~45 s to reach the formation
-    assert metrics["safe"] and metrics["min_h"] > 0.0
-    assert metrics["min_interagent_distance"] >= 2.0
-    assert metrics["final_formation_error"] < PX4_SIH_FORMATION_ERROR
+    assert_safe_formation(metrics, final_error=PX4_SIH_REPORT_JITTER)
     assert_flew_and_landed(metrics)
 
 

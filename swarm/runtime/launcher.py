@@ -254,7 +254,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         return status
     metrics = write_report(run_dir) if record else write_counters(run_dir)
     if record and not quiet:
-        keys = ("safe", "min_h", "final_formation_error", "min_interagent_distance", "qp_infeasible", "missed_ticks")
+        keys = ("safe", "min_h", "final_formation_error", "settled_formation_error", "min_interagent_distance",
+                "qp_infeasible", "missed_ticks")
         print(json.dumps({k: metrics[k] for k in keys}, indent=2))
         print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
     for warning in (overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period),
