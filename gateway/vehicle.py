@@ -135,6 +135,8 @@ class Vehicle:
         self.boot_ms = 0
         self.acks: dict[int, int] = {}
         self.params: dict[str, float] = {}
+        self.warnings: deque[tuple[int, str]] = deque(maxlen=16)  # newest STATUSTEXT warnings: (number, text)
+        self.warnings_heard = 0
         self.streaming = False
         self.target_height: float | None = None  # altitude hold target above home (m); None: no climb
         self.last_setpoint_at = -np.inf
@@ -363,8 +365,9 @@ class Vehicle:
 
     def _require(self, step: str, refused: str, command: int, params: tuple[float, ...],
                  confirmed: Callable[[], bool]) -> None:
-        """Run ``command`` until the HEARTBEAT confirms it (``REFUSED_TRIES`` attempts)."""
-        answer = ""
+        """Run ``command`` until the HEARTBEAT confirms it (``REFUSED_TRIES`` attempts); the error of a
+        refusal quotes the warnings the autopilot gave meanwhile (an ArduPilot PreArm reason)."""
+        answer, first_warning = "", self.warnings_heard
         for attempt in range(REFUSED_TRIES):
             result = self._command(step, command, params)
             if result == mavlink.MAV_RESULT_ACCEPTED:
@@ -378,7 +381,10 @@ class Vehicle:
             print(f"{self.name}: {step}: {command_name(command)} answered {answer} (try {attempt + 1} of "
                   f"{REFUSED_TRIES})", flush=True)
             self._pause(1.0)
-        raise FlightError(f"{self.name}: {refused}: {command_name(command)} answered {answer} {REFUSED_TRIES} times")
+        said = list(dict.fromkeys(text for number, text in self.warnings if number >= first_warning))
+        reasons = f"; the autopilot said: {'; '.join(said)}" if said else ""
+        raise FlightError(f"{self.name}: {refused}: {command_name(command)} answered {answer} {REFUSED_TRIES} times"
+                          f"{reasons}")
 
     def _send_velocity(self, north: float, east: float) -> None:
         link = self.link
@@ -496,6 +502,8 @@ class Vehicle:
                 float(msg.param_value)
         elif kind == "STATUSTEXT" and msg.severity <= mavlink.MAV_SEVERITY_WARNING:
             print(f"{self.name}: autopilot says: {msg.text}", flush=True)
+            self.warnings.append((self.warnings_heard, str(msg.text)))
+            self.warnings_heard += 1
 
     def offset(self) -> np.ndarray | None:
         """Where the vehicle's local frame's origin lies in the swarm frame, shape (3,) (m), from its

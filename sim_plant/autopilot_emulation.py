@@ -161,7 +161,12 @@ class EmulatedAutopilot:
         kind = msg.get_type()
         if kind == "COMMAND_LONG":
             result = self._command(int(msg.command), (msg.param1, msg.param2, msg.param3, msg.param7), now)
-            return [mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())]
+            ack = mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+            if msg.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM and msg.param1 == 1 and \
+                    result != mavlink.MAV_RESULT_ACCEPTED:  # the reason first, as ArduPilot's "Arm: ..." lines
+                reason = "refused (emulation fault refuse_arming)" if self.refuse_arming else "estimator not ready"
+                return [mav.statustext_encode(mavlink.MAV_SEVERITY_CRITICAL, f"Arm: {reason}".encode()), ack]
+            return [ack]
         if kind == "PARAM_REQUEST_READ":
             name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else str(msg.param_id)
             if name == self.fw.timeout_param:

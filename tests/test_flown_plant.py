@@ -67,7 +67,8 @@ def _failed_run(tmp_path, setting: str) -> tuple[str, dict]:
 @pytest.mark.timeout(240)
 def test_a_refused_arming_names_the_vehicle_the_command_and_the_result_and_lands_the_rest(tmp_path):
     gateway, phases = _failed_run(tmp_path, "vehicles.emulation.refuse_arming=[2]")
-    assert ("vehicle 2: arming refused: MAV_CMD_COMPONENT_ARM_DISARM answered MAV_RESULT_DENIED 3 times" in gateway)
+    assert ("vehicle 2: arming refused: MAV_CMD_COMPONENT_ARM_DISARM answered MAV_RESULT_DENIED 3 times; the "
+            "autopilot said: Arm: refused (emulation fault refuse_arming)" in gateway)
     assert phases["2"]["final"] == "failed" and "arming" in phases["2"]["phases"]
     assert "takeoff" not in phases["2"]["phases"]
     for vid in ("1", "3", "4"):  # they armed or took off meanwhile: down and disarmed again

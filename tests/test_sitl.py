@@ -183,3 +183,24 @@ def test_a_sitl_vehicle_that_stops_answering_is_reported_lost_then_heard_again_a
     assert after[2] == "heard again" and after[1] in ("formation", "holding"), one["events"]
     assert_flew_and_landed(metrics, ids=(1, 2))
     assert metrics["safe"]
+
+
+@pytest.mark.timeout(240)
+def test_arducopter_sitl_refusing_to_arm_is_an_error_with_its_reason_and_nothing_flies(tmp_path):
+    """ArduCopter with its arming checks on and an arming voltage above its battery's refuses to arm:
+    the run fails naming the vehicle, the command, the MAV_RESULT and ArduCopter's own reason, no
+    vehicle takes off and no process is left."""
+    env = {**os.environ, ARDUCOPTER_ENV: sitl(ARDUCOPTER_ENV)}
+    proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", "--set", "vehicles.params.ARMING_CHECK=1",
+                     "--set", "vehicles.params.BATT_ARM_VOLT=30", env=env)
+    _, pids = wait_started(proc)
+    code, _, _ = finish(proc, 200)
+    assert code == 1
+    assert all_gone(pids, timeout=20.0) and not _alive_below(tmp_path / "sitl")
+    gateway = (tmp_path / "logs" / "gateway.log").read_text()
+    refused = re.findall(r"vehicle (\d): arming refused: MAV_CMD_COMPONENT_ARM_DISARM answered (MAV_RESULT_\w+) 3 times; "
+                         r"the autopilot said: ([^\n]*)", gateway)
+    assert refused, gateway[-3000:]
+    assert all("Battery 1 below minimum arming voltage" in said for _, _, said in refused)
+    phases = vehicle_phases(tmp_path / "recording.msgpack")
+    assert all("takeoff" not in phases[v]["phases"] and phases[v]["final"] in ("failed", "landed") for v in ("1", "2"))
