@@ -189,9 +189,11 @@ class FlightGateway(Gateway):
     def close(self) -> None:
         for vehicle in self.vehicles.values():
             if vehicle.link is not None:
+                self.counts["boot_text"] += vehicle.link.boot_text
                 self.rejected["bad_data"] += vehicle.link.bad_data
                 self.rejected["foreign_system"] += vehicle.link.foreign
                 self.rejected["unknown_message"] += vehicle.link.unknown
+        self.counts += Counter()
         self.rejected += Counter()  # drop the zero counts
         for sub in self.subscribers:
             sub.undeclare()

@@ -26,7 +26,7 @@ from swarm.mavlink_udp import parse_datagram  # noqa: E402
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
 READS_PER_RECEIVE = 64  # reads of one receive call: a datagram, or up to READ_SIZE bytes of a stream, each
 READ_SIZE = 4096
-STREAM_PREFIXES = ("tcp:", "tcpin:", "uds:", "unix:")
+DATAGRAM_PREFIXES = ("udp:", "udpin:", "udpout:", "udpbcast:")  # every other link is a byte stream (TCP, serial)
 
 
 class LinkError(RuntimeError):
@@ -75,9 +75,12 @@ class VehicleLink:
             raise LinkError(f"{name}: cannot open {url}: {err}") from None
         self.conn.robust_parsing = True
         self.mav = self.conn.mav
-        self.stream = url.startswith(STREAM_PREFIXES)
+        self.stream = not url.startswith(DATAGRAM_PREFIXES)
         self.target: tuple[int, int] | None = None
         self.bad_data = 0
+        self.boot_text = 0  # bad frames on a stream before its first good one: the console text an
+        #                     autopilot prints at boot (ArduPilot SITL's banner on its TCP port)
+        self._framed = False
         self.foreign = 0  # messages from another system on the link, dropped
         self.unknown = 0  # messages whose id the dialect lacks (PX4's events interface: 410, 411), dropped
         self.closed = False
@@ -133,8 +136,15 @@ class VehicleLink:
         except Exception:  # a frame the dialect cannot unpack
             self.bad_data += 1
             return []
-        good = [msg for msg in msgs if msg.get_type() != "BAD_DATA"]
-        self.bad_data += len(msgs) - len(good)
+        good = []
+        for msg in msgs:
+            if msg.get_type() != "BAD_DATA":
+                good.append(msg)
+                self._framed = True
+            elif self._framed:
+                self.bad_data += 1
+            else:
+                self.boot_text += 1
         return good
 
     def _from_target(self, msg: Any) -> bool:

@@ -26,19 +26,46 @@ def received(link: VehicleLink, seconds: float = 5.0) -> list:
 
 
 @pytest.mark.timeout(20)
-def test_a_serial_link_hears_the_vehicle_and_is_heard():
+def test_a_serial_link_hears_the_vehicle_and_is_heard(serial_vehicle):
+    master, link = serial_vehicle
+    os.write(master, autopilot_heartbeat(3))
+    msgs = received(link)
+    assert [m.get_type() for m in msgs] == ["HEARTBEAT"] and link.target == (3, 1)
+    link.heartbeat()  # ours goes out on the line as MAVLink 2 (magic 0xFD)
+    assert os.read(master, 280)[:1] == b"\xfd"
+
+
+@pytest.fixture
+def serial_vehicle():
+    """The master side of a pseudo-terminal as vehicle 3's autopilot and the link on its serial line."""
     master, slave = os.openpty()
     link = VehicleLink(f"{os.ttyname(slave)},57600", "vehicle 3", 3)
     try:
-        os.write(master, autopilot_heartbeat(3))
-        msgs = received(link)
-        assert [m.get_type() for m in msgs] == ["HEARTBEAT"] and link.target == (3, 1)
-        link.heartbeat()  # ours goes out on the line as MAVLink 2 (magic 0xFD)
-        assert os.read(master, 280)[:1] == b"\xfd"
+        yield master, link
     finally:
         link.close()
         os.close(master)
         os.close(slave)
+
+
+@pytest.mark.timeout(20)
+def test_a_serial_link_joins_a_frame_split_across_reads(serial_vehicle):
+    master, link = serial_vehicle
+    frame = autopilot_heartbeat(3)
+    os.write(master, frame[:7])
+    assert received(link, 0.5) == []  # half a frame: nothing yet, and nothing thrown away
+    os.write(master, frame[7:])
+    assert [m.get_type() for m in received(link)] == ["HEARTBEAT"] and link.bad_data == 0
+
+
+@pytest.mark.timeout(20)
+def test_console_text_before_the_first_frame_is_boot_text_and_garbage_after_it_bad_data(serial_vehicle):
+    master, link = serial_vehicle
+    os.write(master, b"\n\nInit ArduCopter V4.7.0-dev\nFree RAM: 524288\n" + autopilot_heartbeat(3))
+    assert [m.get_type() for m in received(link)] == ["HEARTBEAT"]
+    assert link.boot_text >= 1 and link.bad_data == 0
+    os.write(master, b"\x00garbage\x00" + autopilot_heartbeat(3))
+    assert [m.get_type() for m in received(link)] == ["HEARTBEAT"] and link.bad_data >= 1
 
 
 @pytest.fixture
