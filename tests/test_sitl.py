@@ -9,6 +9,8 @@ import json
 import os
 import re
 import signal
+import socket
+import subprocess
 import time
 from pathlib import Path
 
@@ -204,3 +206,54 @@ def test_arducopter_sitl_refusing_to_arm_is_an_error_with_its_reason_and_nothing
     assert all("Battery 1 below minimum arming voltage" in said for _, _, said in refused)
     phases = vehicle_phases(tmp_path / "recording.msgpack")
     assert all("takeoff" not in phases[v]["phases"] and phases[v]["final"] in ("failed", "landed") for v in ("1", "2"))
+
+
+def _free_arducopter_instance() -> int:
+    """An ArduCopter SITL instance number I whose MAVLink port, 5760 + 10 I, is free on loopback."""
+    for instance in range(30, 60):
+        with socket.socket() as probe:
+            try:
+                probe.bind(("127.0.0.1", 5760 + 10 * instance))
+                return instance
+            except OSError:
+                continue
+    pytest.fail("no free ArduCopter SITL instance among 30-59")
+
+
+@pytest.mark.timeout(240)
+def test_an_arducopter_sitl_with_another_system_id_is_an_error_naming_both_ids(tmp_path):
+    """Vehicle 2's link leads to an ArduCopter SITL started with system id 9: the run fails naming the
+    link and both ids, vehicle 1 does not fly, and the launcher leaves no process of its own."""
+    binary = Path(sitl(ARDUCOPTER_ENV))
+    links = []
+    sitls = []
+    try:
+        for vid, sysid in ((1, 1), (2, 9)):
+            instance = _free_arducopter_instance()
+            cwd = tmp_path / "by_hand" / f"vehicle_{vid}"
+            cwd.mkdir(parents=True)
+            (cwd / "swarm.parm").write_text("AHRS_EKF_TYPE 10\nARMING_CHECK 0\n")
+            sitls.append(subprocess.Popen(
+                [str(binary), "--model", "+", "--speedup", "1", "--defaults",
+                 f"{binary.parent / 'copter.parm'},{cwd / 'swarm.parm'}", f"-I{instance}", "--sysid", str(sysid),
+                 "--home", f"-35.36326,{149.16523 + 0.0001 * vid:.5f},584,0"],
+                cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            links.append(f"tcp:127.0.0.1:{5760 + 10 * instance}")
+            time.sleep(1.0)  # its port bound before the next instance looks for one
+        sets = ["vehicles.backend=\"mavlink\"", "vehicles.autopilot=\"ardupilot\"",
+                *(f"agents.{k}.vehicle.link=\"{link}\"" for k, link in enumerate(links))]
+        proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path / "run", "--quiet",
+                         *(item for s in sets for item in ("--set", s)))
+        _, pids = wait_started(proc)
+        code, _, _ = finish(proc, 200)
+        assert code == 1
+        assert all_gone(pids, timeout=20.0)
+    finally:
+        for sitl_process in sitls:
+            sitl_process.terminate()
+            sitl_process.wait(10)
+    gateway = (tmp_path / "run" / "logs" / "gateway.log").read_text()
+    assert f"vehicle 2 on {links[1]}" in gateway
+    assert "the autopilot's HEARTBEAT has system id 9, the scenario expects 2" in gateway
+    phases = vehicle_phases(tmp_path / "run" / "recording.msgpack")
+    assert phases["2"]["final"] == "failed" and "takeoff" not in phases["1"]["phases"]
