@@ -103,6 +103,19 @@ def wait_started(proc: subprocess.Popen, timeout: float = 60.0) -> tuple[str, li
     return found[0]
 
 
+def wait_for_phase(recording: Path, vehicle: int, phase: str, timeout: float = 120.0) -> None:
+    """Return once the recording shows ``vehicle`` in ``phase`` (a flight gateway's status); fail after
+    ``timeout`` s."""
+    from swarm.runtime.report import vehicle_phases
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if recording.exists() and vehicle_phases(recording).get(str(vehicle), {}).get("final") == phase:
+            return
+        time.sleep(0.5)
+    pytest.fail(f"vehicle {vehicle} not in {phase} after {timeout} s")
+
+
 def all_gone(pids: list[int], timeout: float = 10.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

@@ -6,13 +6,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
 from swarm.runtime.report import vehicle_phases
 
-from conftest import SCENARIOS, all_gone, finish, start_run, wait_started
+from conftest import SCENARIOS, all_gone, finish, start_run, wait_for_phase, wait_started
 
 COPTER_PLANT = SCENARIOS / "sitl" / "copter_4_plant.toml"
 SEQUENCE = ["connecting", "estimator", "mode", "arming", "takeoff", "airborne", "formation", "landing", "landed"]
@@ -124,11 +123,7 @@ def test_the_monitor_shows_phases_and_an_agent_killed_mid_flight_holds_its_vehic
     proc = start_run(COPTER_PLANT, tmp_path, "--set", "simulation.duration=60", "--quiet")
     router, pids = wait_started(proc)
     recording = tmp_path / "recording.msgpack"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:  # until the formation flies
-        time.sleep(0.5)
-        if recording.exists() and vehicle_phases(recording).get("3", {}).get("final") == "formation":
-            break
+    wait_for_phase(recording, 3, "formation")
     monitor = subprocess.run([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "sitl_copter_4_plant",
                               "--connect", router, "--seconds", "3"], capture_output=True, text=True, timeout=60)
     assert monitor.returncode == 0, monitor.stderr

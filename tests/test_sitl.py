@@ -22,8 +22,8 @@ from swarm.runtime.report import vehicle_phases
 from swarm.runtime.sitl import ARDUCOPTER_ENV, HOW_TO_GET, PX4_ENV
 from swarm.wire import agent_of_key, decode_telemetry, vehicle_of_key
 
-from conftest import ROOT, SCENARIOS, all_gone, finish, start_run, wait_started
-from test_flown_plant import assert_flew_and_landed
+from conftest import ROOT, SCENARIOS, all_gone, finish, start_run, wait_for_phase, wait_started
+from test_flown_plant import assert_flew_and_landed, in_order
 
 SHARED = ROOT.parent / "shared"
 FOUND_AT = {ARDUCOPTER_ENV: SHARED / "sitl" / "arducopter", PX4_ENV: SHARED / "px4"}
@@ -123,9 +123,7 @@ def _age_limit_chain(tmp_path: Path, variable: str, *extra: str) -> float:
     proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", *extra, env=env)
     _, pids = wait_started(proc)
     recording = tmp_path / "recording.msgpack"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and vehicle_phases(recording).get("1", {}).get("final") != "formation":
-        time.sleep(0.5)
+    wait_for_phase(recording, 1, "formation")
     time.sleep(8.0)  # up to speed
     agent_1 = pids[-2]  # router, two SITL, gateway, then the agents in id order
     os.kill(agent_1, signal.SIGSTOP)
@@ -166,9 +164,7 @@ def test_a_sitl_vehicle_that_stops_answering_is_reported_lost_then_heard_again_a
     proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", env=env)
     _, pids = wait_started(proc)
     recording = tmp_path / "recording.msgpack"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and vehicle_phases(recording).get("1", {}).get("final") != "formation":
-        time.sleep(0.5)
+    wait_for_phase(recording, 1, "formation")
     time.sleep(4.0)
     sitl_1 = pids[1]  # router, then the SITL instances in id order
     os.kill(sitl_1, signal.SIGSTOP)
@@ -257,3 +253,24 @@ def test_an_arducopter_sitl_with_another_system_id_is_an_error_naming_both_ids(t
     assert "the autopilot's HEARTBEAT has system id 9, the scenario expects 2" in gateway
     phases = vehicle_phases(tmp_path / "run" / "recording.msgpack")
     assert phases["2"]["final"] == "failed" and "takeoff" not in phases["1"]["phases"]
+
+
+@pytest.mark.timeout(300)
+def test_an_agent_killed_mid_flight_holds_its_arducopter_then_all_land(tmp_path):
+    """Agent 2 is killed (SIGKILL) mid-leg at 5 m/s: its liveliness token goes and the gateway holds its
+    vehicle; the run reports the dead agent and ends, every vehicle lands and disarms, no process left."""
+    env = {**os.environ, ARDUCOPTER_ENV: sitl(ARDUCOPTER_ENV)}
+    proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", env=env)
+    _, pids = wait_started(proc)
+    recording = tmp_path / "recording.msgpack"
+    wait_for_phase(recording, 2, "formation")
+    time.sleep(5.0)  # mid-leg, at speed
+    os.kill(pids[-1], signal.SIGKILL)  # router, two SITL, gateway, then the agents in id order
+    code, _, err = finish(proc, 200)
+    assert code == 1 and "agent 2 exited with status -9" in err
+    assert all_gone(pids, timeout=20.0) and not _alive_below(tmp_path / "sitl")
+    phases = vehicle_phases(recording)
+    two = phases["2"]
+    assert in_order(two["phases"], ["formation", "holding", "landing", "landed"]), two["events"]
+    assert any(e[1] == "holding" and "its agent is gone" in e[2] for e in two["events"]), two["events"]
+    assert all(phases[v]["final"] == "landed" for v in ("1", "2"))
