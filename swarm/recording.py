@@ -19,6 +19,7 @@ from typing import Iterator
 import msgpack
 import zenoh
 
+RUN_EVENT_KIND = "run/event"  # the launcher's own entries: a process that exited, was restarted, ...
 RECORDED_KINDS = ("agent/*/state", "agent/*/cmd", "agent/*/stats", "vehicle/*/telemetry", "vehicle/*/status")
 COUNTERS_KINDS = ("agent/*/stats", "vehicle/*/status")  # what a run recorded without its data messages keeps
 
@@ -39,7 +40,7 @@ class Recorder:
     """
 
     def __init__(self, session: zenoh.Session, swarm: str, path: Path, kinds: tuple[str, ...] = RECORDED_KINDS):
-        self.path = path
+        self.path, self.swarm = path, swarm
         self.start = time.monotonic()
         self.counts: Counter[str] = Counter()
         self.latest: dict[str, bytes] = {}
@@ -55,6 +56,12 @@ class Recorder:
         self.latest[key] = payload
         self.counts[key.rsplit("/", 1)[-1]] += 1
         self._queue.put((time.monotonic() - self.start, key, payload))
+
+    def note(self, process: str, event: str, detail: str = "") -> None:
+        """Record an event of the run itself (``swarm/<s>/run/event``, payload msgpack
+        ``[process, event, detail]``): it is in the recording, not on the wire."""
+        payload = msgpack.packb([process, event, detail], use_bin_type=True)
+        self._queue.put((time.monotonic() - self.start, f"swarm/{self.swarm}/{RUN_EVENT_KIND}", payload))
 
     def _write(self) -> None:
         packer = msgpack.Packer(use_bin_type=True)
@@ -92,3 +99,18 @@ def read_recording(path: Path) -> Iterator[tuple[float, str, bytes]]:
                     or type(entry[2]) is not bytes):
                 raise RecordingError(f"{path}: entry {number} is not [t_wall, key, payload]")
             yield float(entry[0]), entry[1], entry[2]
+
+
+def run_events(path: Path) -> list[list]:
+    """``[t, process, event, detail]`` of every event the launcher recorded (:meth:`Recorder.note`),
+    t in s since the recording started; an entry that is not such an event is left out."""
+    out = []
+    for t, key, payload in read_recording(path):
+        if key.endswith("/" + RUN_EVENT_KIND):
+            try:
+                entry = msgpack.unpackb(payload, raw=False)
+            except ValueError:  # msgpack's errors
+                continue
+            if isinstance(entry, list) and len(entry) == 3 and all(isinstance(v, str) for v in entry):
+                out.append([round(t, 3), *entry])
+    return out

@@ -17,6 +17,7 @@ from swarm.control.regressors import Omega
 from swarm.obstacles import build_barriers
 from swarm.overrides import OverrideError, apply_override
 from swarm.strict_model import StrictModel as _Strict
+from swarm.supervision_spec import SupervisionSpec
 from swarm.vehicle_spec import AgentVehicleSpec, VehiclesSpec, vehicle_problems
 
 Matrix = Union[float, list[list[float]]]
@@ -229,6 +230,7 @@ class Scenario(_Strict):
     network: NetworkSpec = NetworkSpec()
     faults: list[LinkDropSpec] = []
     vehicles: VehiclesSpec = VehiclesSpec()
+    supervision: SupervisionSpec = SupervisionSpec()
 
     @property
     def n(self) -> int:

@@ -119,7 +119,10 @@ def test_a_vehicle_that_goes_silent_is_reported_lost_and_the_others_fly_on(tmp_p
 
 
 @pytest.mark.timeout(240)
-def test_the_monitor_shows_phases_and_an_agent_killed_mid_flight_holds_its_vehicle_then_all_land(tmp_path):
+def test_the_monitor_shows_phases_and_an_agent_killed_mid_flight_is_restarted_and_its_vehicle_flies_on(tmp_path):
+    """Agent 3 is killed mid-flight: the gateway holds its vehicle, the launcher restarts the agent,
+    the vehicle flies the formation again, and the run completes with the exit and the restart in
+    its metrics."""
     proc = start_run(COPTER_PLANT, tmp_path, "--set", "simulation.duration=60", "--quiet")
     router, pids = wait_started(proc)
     recording = tmp_path / "recording.msgpack"
@@ -131,10 +134,33 @@ def test_the_monitor_shows_phases_and_an_agent_killed_mid_flight_holds_its_vehic
     agent_3 = pids[-2]  # the launcher lists router, plant, gateway, then the agents in id order
     os.kill(agent_3, signal.SIGKILL)
     code, _, err = finish(proc, 200)
-    assert code == 1 and "agent 3 exited with status -9" in err
+    assert code == 0, err[-3000:]
+    assert "agent 3 exited with status -9; restarting it in 0.5 s" in err and "agent 3 restarted" in err
     phases = vehicle_phases(recording)
     three = phases["3"]
-    assert in_order(three["phases"], ["formation", "holding", "landing", "landed"]), three["events"]
+    assert in_order(three["phases"], ["formation", "holding", "formation", "landing", "landed"]), three["events"]
     assert any(e[1] == "holding" and "its agent is gone" in e[2] for e in three["events"])
     assert all(phases[v]["final"] == "landed" for v in ("1", "2", "3", "4"))
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["run"]["completed"] and metrics["run"]["restarts"] == {"agent 3": 1}
+    assert [e[1:3] for e in metrics["run"]["events"]] == [["agent 3", "exited"], ["agent 3", "restarted"]]
+    assert metrics["safe"]
+    assert all_gone(pids)
+
+
+@pytest.mark.timeout(240)
+def test_an_agent_killed_mid_flight_under_supervision_stop_ends_the_run_and_all_land(tmp_path):
+    proc = start_run(COPTER_PLANT, tmp_path, "--set", "simulation.duration=60", "--set", 'supervision.agents="stop"',
+                     "--quiet")
+    _, pids = wait_started(proc)
+    recording = tmp_path / "recording.msgpack"
+    wait_for_phase(recording, 3, "formation")
+    os.kill(pids[-2], signal.SIGKILL)
+    code, _, err = finish(proc, 200)
+    assert code == 1 and "agent 3 exited with status -9; stopping the run (supervision.agents = \"stop\")" in err
+    phases = vehicle_phases(recording)
+    assert in_order(phases["3"]["phases"], ["formation", "holding", "landing", "landed"]), phases["3"]["events"]
+    assert all(phases[v]["final"] == "landed" for v in ("1", "2", "3", "4"))
+    metrics = json.loads((tmp_path / "metrics.json").read_text())  # written for the partial run too
+    assert not metrics["run"]["completed"] and metrics["run"]["ended"] == "agent 3 exited with status -9"
     assert all_gone(pids)

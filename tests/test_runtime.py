@@ -72,16 +72,21 @@ def test_ctrl_c_stops_every_process(tmp_path):
 
 
 @pytest.mark.timeout(120)
-def test_a_killed_agent_stops_the_run_and_is_named(tmp_path):
+def test_a_killed_agent_stops_a_lockstep_run_and_is_named_and_the_partial_run_reported(tmp_path):
     proc = start_run(RING, tmp_path, "--set", "simulation.duration=60", "--quiet")
     _, pids = wait_started(proc)
-    time.sleep(2.0)
+    recording = tmp_path / "recording.msgpack"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (recording.exists() and recording.stat().st_size > 100_000):
+        time.sleep(0.2)  # well into the flight: ~100 kB is ~60 ticks of the four agents' messages
     agent3 = pids[2 + 3]  # router, plant, gateway, agents 1..4
     os.kill(agent3, signal.SIGKILL)
     code, _, err = finish(proc, 60)
     assert code == 1
-    assert "agent 3 exited with status" in err
+    assert "agent 3 exited with status -9; stopping the run (every lockstep tick waits for every agent)" in err
     assert all_gone(pids)
+    run = json.loads((tmp_path / "metrics.json").read_text())["run"]
+    assert not run["completed"] and run["ended"] == "agent 3 exited with status -9"
 
 
 HOSTILE = {

@@ -256,9 +256,10 @@ def test_an_arducopter_sitl_with_another_system_id_is_an_error_naming_both_ids(t
 
 
 @pytest.mark.timeout(300)
-def test_an_agent_killed_mid_flight_holds_its_arducopter_then_all_land(tmp_path):
+def test_an_agent_killed_mid_flight_holds_its_arducopter_until_it_is_restarted(tmp_path):
     """Agent 2 is killed (SIGKILL) mid-leg at 5 m/s: its liveliness token goes and the gateway holds its
-    vehicle; the run reports the dead agent and ends, every vehicle lands and disarms, no process left."""
+    vehicle; the launcher restarts the agent, which flies the vehicle on; both land and disarm at the
+    end, no process left."""
     env = {**os.environ, ARDUCOPTER_ENV: sitl(ARDUCOPTER_ENV)}
     proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", env=env)
     _, pids = wait_started(proc)
@@ -267,10 +268,13 @@ def test_an_agent_killed_mid_flight_holds_its_arducopter_then_all_land(tmp_path)
     time.sleep(5.0)  # mid-leg, at speed
     os.kill(pids[-1], signal.SIGKILL)  # router, two SITL, gateway, then the agents in id order
     code, _, err = finish(proc, 200)
-    assert code == 1 and "agent 2 exited with status -9" in err
+    assert code == 0, err[-3000:]
+    assert "agent 2 exited with status -9; restarting it" in err
     assert all_gone(pids, timeout=20.0) and not _alive_below(tmp_path / "sitl")
-    phases = vehicle_phases(recording)
-    two = phases["2"]
-    assert in_order(two["phases"], ["formation", "holding", "landing", "landed"]), two["events"]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    two = metrics["vehicles"]["2"]
+    assert in_order(two["phases"], ["formation", "holding", "formation", "landing", "landed"]), two["events"]
     assert any(e[1] == "holding" and "its agent is gone" in e[2] for e in two["events"]), two["events"]
-    assert all(phases[v]["final"] == "landed" for v in ("1", "2"))
+    assert metrics["run"]["restarts"] == {"agent 2": 1}
+    assert_flew_and_landed(metrics, ids=(1, 2))
+    assert metrics["safe"]

@@ -3,8 +3,11 @@
 The vehicles are the bundled plant (``swarm plant``), SITL instances (:mod:`swarm.runtime.sitl`) or
 the user's own (``vehicles.backend = "mavlink"``). Every child runs ``python -m swarm.cli ...`` (a
 SITL its firmware) with its output in ``DIR/logs/<name>.log``, dies with the launcher
-(PR_SET_PDEATHSIG) and is stopped with SIGTERM (SIGKILL after a grace period) at the end of the run,
-on Ctrl-C, and when any child dies - the message names it. The swarm's own processes stop first
+(PR_SET_PDEATHSIG) and is stopped with SIGTERM (SIGKILL after a grace period) at the end of the run
+and on Ctrl-C. A child that dies is named; an agent in a wall-clock run is restarted as the
+scenario's ``[supervision]`` says (:mod:`swarm.supervision_spec`), any other death ends the run.
+Every exit and restart, and how the run ended, go into the recording (:meth:`Recorder.note`), and
+the report is written for a run that did not complete too (``metrics.json``: ``run``). The swarm's own processes stop first
 (a gateway that flies vehicles lands them before it exits, and is given the time to), then what they
 ran on: the vehicles and the router. Live progress comes from the launcher's own Zenoh session,
 which also records every message.
@@ -28,7 +31,7 @@ import numpy as np
 import zenoh
 
 from swarm.assembly import assemble
-from swarm.recording import COUNTERS_KINDS, RECORDED_KINDS, Recorder
+from swarm.recording import COUNTERS_KINDS, RECORDED_KINDS, Recorder, RecordingError
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
@@ -37,6 +40,7 @@ from swarm.runtime.ports import free_port, free_ports
 from swarm.runtime.session import session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
+from swarm.supervision_spec import SupervisionSpec
 from swarm.wire import Rejected, decode_status, decode_telemetry, status_key, telemetry_key
 
 GRACE_S = 5.0
@@ -52,7 +56,8 @@ def _die_with_parent() -> None:
 @dataclass
 class Child:
     """A started process: ``must_finish`` (the run is over when all such have exited 0), ``base``
-    (what the swarm runs on: stopped after the rest) and ``grace`` (s between SIGTERM and SIGKILL)."""
+    (what the swarm runs on: stopped after the rest), ``grace`` (s between SIGTERM and SIGKILL) and
+    how to start it again; ``restart_at`` (monotonic s) is set while it waits to be restarted."""
 
     name: str
     proc: subprocess.Popen
@@ -60,6 +65,11 @@ class Child:
     must_finish: bool
     base: bool = False
     grace: float = GRACE_S
+    argv: list[str] = field(default_factory=list)
+    cwd: Path | None = None
+    env: dict[str, str] | None = None
+    restarts: int = 0
+    restart_at: float | None = None
 
 
 @dataclass
@@ -77,20 +87,28 @@ class Launch:
                       cwd: Path | None = None, env: dict[str, str] | None = None) -> Child:
         """Start any program, logging to ``logs/<name>.log``."""
         log = self.run_dir / "logs" / f"{name.replace(' ', '_')}.log"
-        with log.open("wb") as out:
-            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=cwd,
-                                    env=None if env is None else {**os.environ, **env}, preexec_fn=_die_with_parent)
-        child = Child(name, proc, log, must_finish, base, grace)
+        child = Child(name, _spawn(argv, log, "wb", cwd, env), log, must_finish, base, grace, argv, cwd, env)
         self.children.append(child)
         return child
 
+    def restart(self, child: Child) -> None:
+        """Start ``child`` again with the same command, its output appended to its log."""
+        child.proc = _spawn(child.argv, child.log, "ab", child.cwd, child.env)
+        child.restarts += 1
+        child.restart_at = None
+
     def failed(self) -> Child | None:
-        """A child that exited non-zero, or a long-lived one that exited at all."""
+        """A child that exited non-zero, or a long-lived one that exited at all (not one waiting to be
+        restarted)."""
         for c in self.children:
             code = c.proc.poll()
-            if code is not None and (code != 0 or not c.must_finish):
+            if c.restart_at is None and code is not None and (code != 0 or not c.must_finish):
                 return c
         return None
+
+    def due(self, now: float) -> list[Child]:
+        """The children whose restart time has come."""
+        return [c for c in self.children if c.restart_at is not None and c.restart_at <= now]
 
     def finished(self) -> bool:
         return all(c.proc.poll() == 0 for c in self.children if c.must_finish)
@@ -112,6 +130,12 @@ class Launch:
 
     def pids(self) -> list[int]:
         return [c.proc.pid for c in self.children]
+
+
+def _spawn(argv: list[str], log: Path, mode: str, cwd: Path | None, env: dict[str, str] | None) -> subprocess.Popen:
+    with log.open(mode) as out:
+        return subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=cwd,
+                                env=None if env is None else {**os.environ, **env}, preexec_fn=_die_with_parent)
 
 
 def _wait_for_line(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> None:
@@ -223,7 +247,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     signal.signal(signal.SIGTERM, on_sigint)
-    status = 1
+    status, ended = 1, "the launcher failed"
     try:
         r = launch.start("router", ["router", "--listen", router], must_finish=False)
         _wait_for_line(r.log, "router listening", r.proc, 20.0)
@@ -238,26 +262,36 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of router {router}, "
                       f"pids {launch.pids()}",
                       file=sys.stderr, flush=True)
-                status = _watch(launch, rec, scenario, asm, swarm, quiet, lambda: interrupted, every_second)
+                status, ended = _watch(launch, rec, scenario, asm, swarm, clock, quiet, lambda: interrupted,
+                                       every_second)
             except SitlError as err:
                 print(f"swarm run: {err}", file=sys.stderr, flush=True)
-                status = 2
+                status, ended = 2, str(err)
             finally:
                 launch.stop_all()
                 time.sleep(0.2)
+                rec.note("run", "completed" if status == 0 else "ended", ended)
                 rec.close()
     finally:
         launch.stop_all()
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    if status != 0:
+    if status == 2:
         return status
-    metrics = write_report(run_dir) if record else write_counters(run_dir)
+    try:
+        metrics = write_report(run_dir) if record else write_counters(run_dir)
+    except RecordingError as err:  # nothing flew: no report to make
+        print(f"swarm run: no report: {err}", file=sys.stderr, flush=True)
+        return status
     if record and not quiet:
         keys = ("safe", "min_h", "final_formation_error", "settled_formation_error", "min_interagent_distance",
                 "qp_infeasible", "missed_ticks")
         print(json.dumps({k: metrics[k] for k in keys}, indent=2))
         print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
+    if status != 0:
+        print(f"swarm run: the run did not complete ({ended}): metrics.json covers it up to there", file=sys.stderr,
+              flush=True)
+        return status
     for warning in (overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period),
                     plant_lag_warning(metrics["plant_report_lateness_ms"], scenario.control_period * 1e3)):
         if warning is not None:
@@ -265,30 +299,58 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     return status
 
 
-def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, quiet: bool, interrupted,
-           every_second: Callable[[dict[str, int]], None] | None) -> int:
+def _refusal(child: Child, supervision: SupervisionSpec, clock: str) -> str | None:
+    """Why ``child``, which died, is not restarted; None when it is."""
+    if not child.name.startswith("agent "):
+        return "only agents are restarted"
+    if clock == "lockstep":
+        return "every lockstep tick waits for every agent"
+    if supervision.agents == "stop":
+        return "supervision.agents = \"stop\""
+    if child.restarts >= supervision.max_restarts:
+        return f"it was restarted {child.restarts} times, supervision.max_restarts"
+    return None
+
+
+def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, clock: str, quiet: bool, interrupted,
+           every_second: Callable[[dict[str, int]], None] | None) -> tuple[int, str]:
+    """Watch the run until it ends: its status (0 completed, 1 failed, 130 interrupted) and why it
+    ended. A dead agent is restarted as ``scenario.supervision`` says (:func:`_refusal`)."""
     last_counts: dict = {}
     last_print = time.monotonic()
     last_change, last_total = time.monotonic(), 0
+    supervision = scenario.supervision
     while True:
         time.sleep(0.05)
+        now = time.monotonic()
         if interrupted():
             print("interrupted: stopping every process", file=sys.stderr, flush=True)
-            return 130
+            return 130, "interrupted"
+        for child in launch.due(now):
+            launch.restart(child)
+            rec.note(child.name, "restarted", f"restart {child.restarts} of {supervision.max_restarts}")
+            print(f"{child.name} restarted (pid {child.proc.pid})", file=sys.stderr, flush=True)
         bad = launch.failed()
         if bad is not None:
+            ended = f"{bad.name} exited with status {bad.proc.returncode}"
+            rec.note(bad.name, "exited", f"status {bad.proc.returncode}")
+            refusal = _refusal(bad, supervision, clock)
+            if refusal is None:
+                delay = supervision.restart_backoff * 2 ** bad.restarts
+                bad.restart_at = now + delay
+                print(f"{ended}; restarting it in {delay:g} s", file=sys.stderr, flush=True)
+                continue
             tail = bad.log.read_text(errors="replace")[-800:]
-            print(f"{bad.name} exited with status {bad.proc.returncode}; stopping the run\n{tail}", file=sys.stderr, flush=True)
-            return 1
+            print(f"{ended}; stopping the run ({refusal})\n{tail}", file=sys.stderr, flush=True)
+            return 1, ended
         if launch.finished():
-            return 0
+            return 0, "completed"
         total = sum(rec.counts.values())
-        now = time.monotonic()
         if total != last_total:
             last_change, last_total = now, total
         elif now - last_change > (STARTUP_S if total == 0 else STALL_S):
             print(f"no message for {now - last_change:.0f} s: stopping the run", file=sys.stderr, flush=True)
-            return 1
+            return 1, f"no message for {now - last_change:.0f} s"
         if now - last_print >= 1.0:
             if every_second is not None:
                 every_second({c.name: c.proc.pid for c in launch.children})

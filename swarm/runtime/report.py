@@ -19,7 +19,7 @@ from swarm.assembly import Assembly, assemble
 from swarm.control.design import reference_equilibrium
 from swarm.metrics import compute_metrics
 from swarm.plots import plot_run
-from swarm.recording import RecordingError, read_recording
+from swarm.recording import RecordingError, read_recording, run_events
 from swarm.scenario import Scenario
 from swarm.sim.timeseries import TimeSeries
 from swarm.wire import (SCHEMA_VERSION, Rejected, agent_of_key, decode_state, decode_stats, decode_status,
@@ -110,6 +110,8 @@ def vehicle_phases(path: Path) -> dict[str, dict[str, Any]]:
 def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSeries]:
     """metrics.json of a run (the ``swarm sim`` schema plus the networked counters)."""
     series, stats = series_from_recording(asm, run_dir / "recording.msgpack")
+    if not len(series.t):
+        raise RecordingError(f"{run_dir / 'recording.msgpack'}: no agent's state: the swarm never flew")
     truth = read_truth(run_dir)
     ids = [str(i) for i in asm.ids]
     if truth is not None:
@@ -137,7 +139,21 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     metrics["plant_report_lateness_ms"] = plant_lateness(truth)
     metrics.update(network_counters(asm, stats))
     metrics["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
+    metrics["run"] = run_outcome(run_dir / "recording.msgpack")
     return metrics, series
+
+
+def run_outcome(path: Path) -> dict[str, Any]:
+    """How the run went, from the launcher's events in its recording: ``completed`` (the run reached
+    its end), ``ended`` (why it ended), ``events`` ([t s, process, event, detail] of every process
+    that exited or was restarted) and ``restarts`` (per process)."""
+    events = run_events(path)
+    end = next((e for e in reversed(events) if e[1] == "run"), None)
+    processes = [e for e in events if e[1] != "run"]
+    return {"completed": end is not None and end[2] == "completed",
+            "ended": end[3] if end is not None else "the recording stops before the run's end (the launcher was killed)",
+            "events": processes,
+            "restarts": dict(Counter(e[1] for e in processes if e[2] == "restarted"))}
 
 
 def network_counters(asm: Assembly, stats: dict[int, dict[str, Any]]) -> dict[str, Any]:
@@ -170,6 +186,7 @@ def write_counters(run_dir: Path) -> dict[str, Any]:
     counters = network_counters(asm, stats)
     counters["plant_report_lateness_ms"] = plant_lateness(read_truth(run_dir))
     counters["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
+    counters["run"] = run_outcome(run_dir / "recording.msgpack")
     (run_dir / "metrics.json").write_text(json.dumps(counters, indent=2) + "\n")
     return counters
 
