@@ -11,8 +11,9 @@ One MAVLink link per vehicle. For each vehicle i the gateway
   keep the age limit from acting) or more than ``FUTURE_TICKS`` past its newest report
   (``future_tick``: nor may a forged tick reach the vehicle with a stamp MAVLink cannot carry), or
   the velocity is beyond float32, which MAVLink carries (``out_of_range``);
-- in wall-clock mode enforces a command age limit: a vehicle whose last command is older gets
-  zero velocity (shorter than ArduPilot's GUID_TIMEOUT and PX4's COM_OF_LOSS_T);
+- in wall-clock mode enforces a command age limit: a vehicle whose last command is older is held
+  where it last reported (a position-only setpoint, flown by the bundled plant's position hold: the
+  paper's vehicles drift away under zero velocity);
 - drops (and counts as ``not_finite``) a report with a NaN or infinite position or velocity;
 - in wall-clock mode forwards only the newest of the reports waiting from a vehicle (the older
   ones are counted as ``telemetry_superseded``): when the gateway falls behind - a stall, an
@@ -35,7 +36,8 @@ import zenoh
 
 from swarm.assembly import agents_in_order
 from swarm.control.sensed import SensedAgents
-from swarm.mavlink_udp import DRAIN_PASSES, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat_message, three
+from swarm.mavlink_udp import (DRAIN_PASSES, POSITION_ONLY_MASK, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp,
+                               heartbeat_message, three)
 from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
 from swarm.wire import (FUTURE_TICKS, Rejected, TelemetryMsg, alive_key, alive_of_key, check_tick, command_key,
@@ -85,7 +87,7 @@ class Gateway:
         self.by_tick: dict[int, dict[int, TelemetryMsg]] = defaultdict(dict)
         self.last_command = {i: time.monotonic() for i in self.ids}
         self.newest_command = {i: -1 for i in self.ids}  # tick of each vehicle's newest forwarded command
-        self.zeroed = {i: False for i in self.ids}
+        self.held = {i: False for i in self.ids}
         self.rejected: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()
         self.stop = threading.Event()
@@ -122,7 +124,7 @@ class Gateway:
             return
         self.newest_command[vid] = cmd.k
         self.last_command[vid] = time.monotonic()
-        self.zeroed[vid] = False
+        self.held[vid] = False
         try:
             self._setpoint(vid, cmd.k * self.period_ms, cmd.u)
         except OSError:  # a full or closed socket must not raise into Zenoh's thread
@@ -191,14 +193,18 @@ class Gateway:
             self._publish(tels, self.positions, self.velocities)
 
     def _watchdog(self) -> None:
-        """Wall clock: zero velocity for vehicles whose command is older than the age limit."""
+        """Wall clock: hold the vehicles whose command is older than the age limit where they last
+        reported (nothing for one that never reported: the plant holds it after its own timeout)."""
         now = time.monotonic()
         for vid in self.ids:
-            if not self.zeroed[vid] and now - self.last_command[vid] > self.age_limit:
-                latest = self.latest.get(vid)
-                self._setpoint(vid, 0 if latest is None else latest.k * self.period_ms, np.zeros(self.m))
-                self.zeroed[vid] = True
-                self.counts["zeroed_stale_command"] += 1
+            latest = self.latest.get(vid)
+            if not self.held[vid] and now - self.last_command[vid] > self.age_limit and latest is not None:
+                x, y, z = three(latest.x)
+                self._send(vid, lambda link: link.mav.set_position_target_local_ned_encode(
+                    latest.k * self.period_ms, vid, 1, 1, POSITION_ONLY_MASK, x, y, z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                    0.0, 0.0))
+                self.held[vid] = True
+                self.counts["held_stale_command"] += 1
 
     def wait_for_agents(self, timeout: float) -> None:
         """Until every agent's liveliness token is visible: only then does the first heartbeat go
@@ -254,4 +260,6 @@ class Gateway:
             sub.undeclare()
         self.token.undeclare()
         for link in self.links.values():
+            self.rejected["stranger_datagram"] += link.strangers
             link.close()
+        self.rejected += Counter()  # drop the zero counts

@@ -41,6 +41,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from swarm.frames import GeoPoint, geo_of
+from sim_plant.position_hold import PositionHold
 
 AUTO_DISARM_S = 10.0  # an armed vehicle on the ground without takeoff disarms after this long
 TOUCHDOWN_DISARM_S = 1.0
@@ -129,8 +130,7 @@ class EmulatedAutopilot:
         self.position_target: np.ndarray | None = None  # a setpoint's horizontal position target, swarm frame (m)
         self.climb_target = 0.0  # m/s, up
         self.setpoint_at: float | None = None
-        self.hold_at: np.ndarray | None = None  # where a position hold began (swarm frame, m)
-        self.hold_integral = np.zeros(2)  # m s
+        self.position_hold = PositionHold(HOLD_GAIN, HOLD_INTEGRAL_GAIN)  # where commands stopped (swarm frame)
         self.period = period
         self.rejected_setpoints = 0
         self._last_heartbeat = self._last_slow = -math.inf
@@ -243,19 +243,17 @@ class EmulatedAutopilot:
         fresh = self.setpoint_at is not None and now - self.setpoint_at <= self.fw.timeout_s
         guided = self.armed and self._guided() and fresh and self.taking_off_to is None
         if guided and self.airborne:
-            self.hold_at = None
+            self.position_hold.release()
             if self.position_target is None:
                 return self.velocity_target
             return self.velocity_target + self.fw.position_gain * (self.position_target - x)
         if not guided:  # on the ground in the guided mode the setpoint's climb still counts (PX4's takeoff)
             self.velocity_target, self.climb_target, self.position_target = np.zeros(2), 0.0, None
-        if self.hold_at is None:
-            self.hold_at, self.hold_integral = np.array(x, dtype=float), np.zeros(2)
+        if not self.position_hold.holding:
+            self.position_hold.hold(x)
         if not self.airborne:
             return np.zeros(2)
-        error = self.hold_at - x
-        self.hold_integral += error * self.period
-        return HOLD_GAIN * error + HOLD_INTEGRAL_GAIN * self.hold_integral
+        return self.position_hold.velocity(x, self.period)
 
     @property
     def grounded(self) -> bool:

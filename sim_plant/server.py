@@ -1,8 +1,15 @@
 """``swarm plant``: the bundled plant served as MAVLink vehicles, one UDP endpoint per vehicle.
 
 Each vehicle sends HEARTBEAT (1 Hz) and LOCAL_POSITION_NED (float32 NED position and velocity,
-``time_boot_ms`` = its time) and accepts velocity-only SET_POSITION_TARGET_LOCAL_NED (finite ones: a NaN
-or infinite component drops the setpoint, counted as ``bad_setpoints`` in plant.json).
+``time_boot_ms`` = its time) to the address the latest valid datagram came from (a restarted gateway
+is heard) and accepts velocity-only SET_POSITION_TARGET_LOCAL_NED (finite ones: a NaN or infinite
+component drops the setpoint, counted as ``bad_setpoints`` in plant.json).
+
+The paper's vehicles are unstable with zero input (x' = A x + ... with A > 0), so in wall clock the
+plant holds a vehicle in position itself, as an autopilot would (:class:`PositionHold`, its velocity
+flown as u = B^+ v): at a position-only setpoint (type_mask ``POSITION_ONLY_MASK``: the gateway's
+hold when a vehicle's commands stop) and when no setpoint has come for ``SETPOINT_TIMEOUT`` (the
+gateway is gone). The next velocity setpoint ends the hold.
 
 Two clocks:
 
@@ -30,15 +37,19 @@ import time
 import numpy as np
 
 from swarm.assembly import Assembly
-from swarm.mavlink_udp import DRAIN_PASSES, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp, heartbeat, three
+from swarm.mavlink_udp import (DRAIN_PASSES, POSITION_ONLY_MASK, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp,
+                               heartbeat, three)
 from swarm.sim.safety_monitor import SafetyMonitor
 from sim_plant.integrator import integrate_held
+from sim_plant.position_hold import PositionHold
 from sim_plant.telemetry import measure
 
 HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 RESEND_AFTER = 1.0
+SETPOINT_TIMEOUT = 1.0  # s without a setpoint after which a wall-clock vehicle holds its position
+HOLD_GAIN, HOLD_INTEGRAL_GAIN = 3.0, 1.0  # 1/s, 1/s^2: stable for the paper's plant (sim_plant.position_hold)
 
 
 def lateness_summary(lateness_s: list[float], period: float) -> dict[str, float | int] | None:
@@ -96,11 +107,16 @@ class VehicleServer:
         self._sent_at: dict[int, float] = {}
         self.chain_latency_s: list[float] = []
         self.bad_setpoints = 0  # velocity setpoints with a NaN or infinite component, dropped
+        self.holds = {i: PositionHold(HOLD_GAIN, HOLD_INTEGRAL_GAIN) for i in self.ids}
+        self.held_periods = 0  # vehicle-periods flown on a position hold
+        self.b = asm.design.b  # v = B u
+        self.b_pinv = np.linalg.pinv(self.b)  # u = B^+ v for a hold's velocity v
+        self.index = {i: a for a, i in enumerate(self.ids)}
         self.report_lateness_s: list[float] = []
 
     def _open_endpoint(self, vid: int, port: int) -> MavlinkUdp:
-        """Vehicle vid's endpoint, bound to ``port`` on loopback (answers the first sender it hears)."""
-        return MavlinkUdp(vid, 1, bind=("127.0.0.1", port))
+        """Vehicle vid's endpoint, bound to ``port`` on loopback (answers the latest sender it hears)."""
+        return MavlinkUdp(vid, 1, bind=("127.0.0.1", port), follow_sender=True)
 
     def _heartbeats(self) -> None:
         now = time.monotonic()
@@ -125,7 +141,14 @@ class VehicleServer:
         got: dict[int, tuple[int, np.ndarray]] = {}
         m = self.asm.scenario.m
         for vid, arrival, msg in self.poller.receive(timeout, passes=DRAIN_PASSES):
-            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
+            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == POSITION_ONLY_MASK:
+                point = np.array([msg.x, msg.y, msg.z][:m], dtype=float)
+                if np.isfinite(point).all():
+                    self.holds[vid].hold(point, self.b @ self.u[self.index[vid]])  # from the velocity it flew
+                    got.pop(vid, None)  # the hold came after any velocity setpoint of the period
+                else:
+                    self.bad_setpoints += 1
+            elif msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
                 u = np.array([msg.vx, msg.vy, msg.vz][:m], dtype=float)
                 if not np.isfinite(u).all():  # MAVLink floats can be NaN: it must not reach the integrator
                     self.bad_setpoints += 1
@@ -157,7 +180,6 @@ class VehicleServer:
     def run_lockstep(self) -> None:
         """Report, wait for every setpoint of this tick, integrate; until the duration."""
         self.wait_for_controllers()
-        index = {i: a for a, i in enumerate(self.ids)}
         while self.k < self.ticks and not self.stop.is_set():
             self._report()
             stamp = self.k * self.period_ms
@@ -176,7 +198,7 @@ class VehicleServer:
                 self._heartbeats()
                 for vid, (ms, u) in self._setpoints(0.1).items():
                     if ms == stamp:
-                        self.u[index[vid]] = u
+                        self.u[self.index[vid]] = u
                         pending.discard(vid)
             self._integrate_period()
         self._report()
@@ -189,14 +211,23 @@ class VehicleServer:
         plant sleeps until then and reads every socket once per period.
         """
         self.wait_for_controllers()
-        index = {i: a for a, i in enumerate(self.ids)}
         start = time.monotonic()
+        last_setpoint = {i: start for i in self.ids}
         self._report()
         while self.k < self.ticks and not self.stop.is_set():
             self._heartbeats()
             time.sleep(max(0.0, start + (self.k + 1) * self.period - time.monotonic()))
-            for vid, (_, u) in self._setpoints(0.0).items():
-                self.u[index[vid]] = u
+            now = time.monotonic()
+            got = self._setpoints(0.0)
+            for a, vid in enumerate(self.ids):
+                hold = self.holds[vid]
+                if vid in got:
+                    hold.release()
+                    self.u[a] = got[vid][1]
+                    last_setpoint[vid] = now
+                elif hold.holding or now - last_setpoint[vid] > SETPOINT_TIMEOUT:
+                    self.u[a] = self.b_pinv @ hold.velocity(self.x[a], self.period, self.b @ self.u[a])
+                    self.held_periods += 1
             self._integrate_period()
             self._report()
             self.report_lateness_s.append(time.monotonic() - (start + self.k * self.period))
@@ -211,6 +242,7 @@ class VehicleServer:
             "min_distance": float(self.monitor.min_distance) if np.isfinite(self.monitor.min_distance) else None,
             "bad_datagrams": sum(ep.bad_datagrams for ep in self.endpoints.values()),
             "bad_setpoints": self.bad_setpoints,
+            "held_periods": self.held_periods,
             "chain_latency_ms": [round(v * 1e3, 4) for v in self.chain_latency_s],
             "report_lateness_ms": lateness_summary(self.report_lateness_s, self.period),
         }

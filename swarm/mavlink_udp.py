@@ -18,6 +18,7 @@ from typing import Any
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 VELOCITY_ONLY_MASK = 3527
+POSITION_ONLY_MASK = 3576  # SET_POSITION_TARGET_LOCAL_NED type_mask: x, y, z only (hold there)
 MAX_DATAGRAM = 4096
 MAX_PASSES = 8  # datagrams read per endpoint in one EndpointPoller.receive
 DRAIN_PASSES = 64  # passes for a reader that keeps only the newest: a stall's backlog is read at once
@@ -34,10 +35,12 @@ class MavlinkUdp:
     bind : (host, port), optional
         Listen here (a vehicle); the peer address is learnt from the datagrams received.
     peer : (host, port), optional
-        Send here (a ground station or gateway).
+        Send here, and take datagrams from here only (a ground station or gateway): one from another
+        address is counted in ``strangers`` and dropped.
     follow_sender : bool
-        Send to the address the latest datagram came from, as an autopilot answers its ground
-        station's link (so a restarted gateway on a new port is heard); otherwise to the first one.
+        Send to the address the latest datagram with a valid message came from, as an autopilot
+        answers its ground station's link (so a restarted gateway on a new port is heard); otherwise
+        to the first one.
     """
 
     def __init__(self, system_id: int, component_id: int, bind: tuple[str, int] | None = None,
@@ -52,6 +55,8 @@ class MavlinkUdp:
         self.parser = mavlink.MAVLink(None)
         self.parser.robust_parsing = True
         self.bad_datagrams = 0
+        self.strangers = 0  # datagrams from another address than a given peer, dropped
+        self._fixed_peer = peer is not None and not follow_sender
 
     @property
     def port(self) -> int:
@@ -82,10 +87,13 @@ class MavlinkUdp:
             except BlockingIOError:
                 return out
             arrival = _arrival_time(ancillary)
-            if self.peer is None or self.follow_sender:
-                self.peer = addr
+            if self._fixed_peer and addr != self.peer:
+                self.strangers += 1
+                continue
             msgs, bad = parse_datagram(self.parser, data)
             self.bad_datagrams += bad
+            if msgs and (self.peer is None or self.follow_sender):  # garbage does not redirect the replies
+                self.peer = addr
             out.extend((arrival, msg) for msg in msgs)
         return out
 

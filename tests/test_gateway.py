@@ -11,7 +11,7 @@ import pytest
 import zenoh
 
 from gateway.bridge import Gateway, newest_reports
-from swarm.mavlink_udp import MavlinkUdp, three
+from swarm.mavlink_udp import POSITION_ONLY_MASK, VELOCITY_ONLY_MASK, MavlinkUdp, three
 from swarm.scenario import load_scenario
 from swarm.wire import CommandMsg, TelemetryMsg, command_key, decode_telemetry, encode_command, telemetry_key
 
@@ -95,19 +95,22 @@ def test_in_lockstep_every_report_goes_out():
     assert "telemetry_superseded" not in counts and counts["telemetry"] == 4 * BACKLOG
 
 
-def _setpoints_of(vehicle: MavlinkUdp, seconds: float) -> list[tuple[int, tuple[float, float]]]:
-    """(time_boot_ms, (vx, vy)) of every velocity setpoint the vehicle receives within ``seconds``."""
+def _setpoints_of(vehicle: MavlinkUdp, seconds: float) -> list[tuple[int, str, tuple[float, float]]]:
+    """(time_boot_ms, "velocity", (vx, vy)) of every velocity setpoint and (time_boot_ms, "hold", (x, y)) of
+    every position-only one the vehicle receives within ``seconds``."""
     out, deadline = [], time.monotonic() + seconds
     while time.monotonic() < deadline:
         for msg in vehicle.receive():
-            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED":
-                out.append((int(msg.time_boot_ms), (msg.vx, msg.vy)))
+            if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == VELOCITY_ONLY_MASK:
+                out.append((int(msg.time_boot_ms), "velocity", (msg.vx, msg.vy)))
+            elif msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == POSITION_ONLY_MASK:
+                out.append((int(msg.time_boot_ms), "hold", (msg.x, msg.y)))
         time.sleep(0.01)
     return out
 
 
 @pytest.mark.timeout(60)
-def test_a_vehicle_whose_command_is_older_than_the_age_limit_gets_zero_velocity():
+def test_a_vehicle_whose_command_is_older_than_the_age_limit_is_held_where_it_reported():
     scenario = load_scenario(RING_50HZ)
     ids = [a.id for a in scenario.agents]
     with contextlib.ExitStack() as stack:
@@ -120,10 +123,13 @@ def test_a_vehicle_whose_command_is_older_than_the_age_limit_gets_zero_velocity(
         stack.callback(runner.join, 10.0)
         stack.callback(gw.stop.set)
         first = vehicles[1]
-        assert _setpoints_of(first, 1.0) == [(0, (0.0, 0.0))]  # no command yet: zero once the limit passed
+        assert _setpoints_of(first, 1.0) == []  # no report yet: nowhere to hold it (the plant holds it itself)
         first.peer = ("127.0.0.1", gw.links[1].port)
         first.send(first.mav.local_position_ned_encode(3 * 20, *three([3.0, 0.0]), *three([0.0, 0.0])))
         time.sleep(0.3)  # the gateway has the report of tick 3: a command of tick 3 goes to the vehicle
         session.put(command_key("gw", 1), encode_command(CommandMsg(1, 3, 0.06, np.array([1.0, 0.5]))))
-        assert _setpoints_of(first, 1.0) == [(60, (1.0, 0.5)), (60, (0.0, 0.0))]  # then zero after 0.2 s
-        assert gw.counts["zeroed_stale_command"] == len(ids) + 1 and gw.counts["commands"] == 1
+        assert _setpoints_of(first, 1.0) == [
+            (60, "hold", (3.0, 0.0)),  # reported, but no command within the age limit: held there
+            (60, "velocity", (1.0, 0.5)),  # the command
+            (60, "hold", (3.0, 0.0))]  # 0.2 s after it
+        assert gw.counts["held_stale_command"] == 2 and gw.counts["commands"] == 1

@@ -69,3 +69,35 @@ def test_poller_reads_every_waiting_datagram_in_order_and_stops_after_its_passes
         poller.close()
         for ep in [*vehicles.values(), *gcs.values()]:
             ep.close()
+
+
+def _received(endpoint: MavlinkUdp, seconds: float = 2.0) -> list:
+    deadline, out = time.monotonic() + seconds, []
+    while not out and time.monotonic() < deadline:
+        out = endpoint.receive()
+        time.sleep(0.01)
+    return out
+
+
+@pytest.mark.timeout(30)
+def test_a_link_with_a_peer_drops_a_strangers_datagrams_and_a_vehicle_follows_only_valid_senders():
+    vehicle = MavlinkUdp(2, 1, bind=("127.0.0.1", 0), follow_sender=True)
+    gateway = MavlinkUdp(255, 190, peer=("127.0.0.1", vehicle.port))
+    stranger = MavlinkUdp(255, 190, peer=("127.0.0.1", gateway.port))
+    try:
+        report = stranger.mav.local_position_ned_encode(40, 9.0, 9.0, 0.0, 0.0, 0.0, 0.0)
+        stranger.send(report)  # a forged report of vehicle 2 into the gateway's socket
+        vehicle.peer = ("127.0.0.1", gateway.port)
+        vehicle.send(vehicle.mav.local_position_ned_encode(40, 1.0, 2.0, 0.0, 0.0, 0.0, 0.0))
+        got = _received(gateway)
+        assert [(m.x, m.y) for m in got] == [(1.0, 2.0)] and gateway.strangers == 1
+        gateway.send(gateway.mav.heartbeat_encode(6, 8, 0, 0, 4))
+        assert _received(vehicle) and vehicle.peer == ("127.0.0.1", gateway.port)
+        stranger.sock.sendto(b"\xfd\x09 garbage", ("127.0.0.1", vehicle.port))
+        time.sleep(0.05)
+        assert vehicle.receive() == [] and vehicle.peer == ("127.0.0.1", gateway.port)  # garbage does not redirect
+        stranger.sock.sendto(stranger.mav.heartbeat_encode(6, 8, 0, 0, 4).pack(stranger.mav), ("127.0.0.1", vehicle.port))
+        assert _received(vehicle) and vehicle.peer == ("127.0.0.1", stranger.port)  # a restarted gateway is answered
+    finally:
+        for endpoint in (vehicle, gateway, stranger):
+            endpoint.close()
