@@ -197,6 +197,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("agent", help="one agent process (started by swarm run, or by hand / a service unit)")
     _add_node_args(p)
     p.add_argument("--id", type=int, required=True, help="agent id in the scenario")
+    p.add_argument("--state-dir", type=Path, help="wall clock: persist the adaptive parameters and reference state "
+                                                  "here, and resume from them after a restart")
     p.set_defaults(func=_node("swarm.runtime.agent"))
 
     p = sub.add_parser("plant", help="the bundled plant as MAVLink vehicles on UDP endpoints")

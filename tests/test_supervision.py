@@ -1,5 +1,5 @@
-"""Supervision in a wall-clock run: an agent killed mid-flight is restarted and the formation comes back,
-its vehicle held in position by the gateway and the plant meanwhile."""
+"""Supervision in a wall-clock run: an agent killed mid-flight is restarted, resumes from its persisted
+state and the formation comes back, its vehicle held in position by the gateway and the plant meanwhile."""
 
 import json
 import os
@@ -9,7 +9,7 @@ import time
 import pytest
 
 from swarm.recording import read_recording
-from swarm.wire import agent_of_key, decode_state
+from swarm.wire import agent_of_key, decode_state, decode_stats
 
 from conftest import SCENARIOS, all_gone, finish, start_run, wait_started
 
@@ -43,3 +43,7 @@ def test_an_agent_killed_mid_flight_is_restarted_and_the_formation_comes_back(tm
     assert metrics["final_formation_error"] < 0.05  # m
     plant = json.loads((tmp_path / "plant.json").read_text())
     assert plant["held_periods"] > 0  # vehicle 3 was held while its agent was gone
+    stats = [decode_stats(payload, 3).counters for _, key, payload in read_recording(tmp_path / "recording.msgpack")
+             if agent_of_key(key, "stats") == 3]
+    assert len(stats) == 1 and stats[0]["resumed_from_tick"] >= 90  # its persisted state (every 10 ticks)
+    assert stats[0]["state_file_refused"] == 0

@@ -18,7 +18,11 @@ Clocks:
     that arrive while a step is still running are skipped and counted as missed ticks. The
     reference model starts at the vehicle's first reported position (z0 = x(t0): a flown vehicle
     hovers near, not at, its x0). An agent whose first report is not the flight's first joins a
-    flight in progress (a restart): it has queried its neighbours' latest states.
+    flight in progress (a restart): it has queried its neighbours' latest states. With a state
+    folder (``--state-dir``) the agent writes its adaptive parameters and reference state there every
+    ``PERSIST_EVERY`` ticks (:mod:`swarm.runtime.agent_state_file`), and a restarted agent resumes
+    from them instead of theta(0) and z = x; a file it may not resume from is reported and counted
+    (``state_file_refused``), and the agent starts fresh.
 
 Ticks: a message older than the newest taken in from its source is ``stale``; one beyond
 :meth:`AgentNode._state_limit` or :meth:`AgentNode._telemetry_limit` is ``future_tick`` - so that a
@@ -39,6 +43,7 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +53,8 @@ from swarm.assembly import assemble
 from swarm.control.agent_controller import AgentController, NeighbourData
 from swarm.control.qp_filter import FilterStatus
 from swarm.control.sensed import SensedAgents
+from swarm.runtime.agent_state_file import (AgentState, StateFileError, load_state, save_state, scenario_digest,
+                                            state_path)
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
 from swarm.runtime.scheduling import use_batch_scheduling
@@ -64,6 +71,7 @@ END_GRACE = 1.0
 CHANNEL_CAPACITY = 256
 PRUNE_EVERY = 25  # ticks between clean-ups of old neighbour states and telemetry
 WARM_UP_STEPS = 5
+PERSIST_EVERY = 10  # ticks between writes of the agent's state file
 
 
 def lockstep_problems(s: Scenario) -> list[str]:
@@ -87,7 +95,8 @@ class AgentNode:
     takes whatever the neighbours sent meanwhile without blocking.
     """
 
-    def __init__(self, session: zenoh.Session, swarm: str, scenario: Scenario, agent_id: int, clock: str):
+    def __init__(self, session: zenoh.Session, swarm: str, scenario: Scenario, agent_id: int, clock: str,
+                 state_dir: Path | None = None):
         asm = assemble(scenario)
         if agent_id not in asm.ids:
             raise ValueError(f"agent id {agent_id} is not in the scenario (ids {list(asm.ids)})")
@@ -114,6 +123,9 @@ class AgentNode:
         self.rejected: Counter[str] = Counter()
         self.counts: Counter[str] = Counter()
         self.last_state_payload: bytes | None = None
+        self.state_file = None if state_dir is None else state_path(state_dir, agent_id)
+        self.digest = scenario_digest(scenario)
+        self.resumed_from: int | None = None  # the tick of the state a restarted agent resumed from
         self.state_pub = session.declare_publisher(state_key(swarm, agent_id))
         self.cmd_pub = session.declare_publisher(command_key(swarm, agent_id))
         self.state_subs = {j: session.declare_subscriber(state_key(swarm, j), zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
@@ -329,17 +341,41 @@ class AgentNode:
             tel = self.telemetry[k]
             if end_at is None:  # z starts at the vehicle (a flown vehicle hovers near x0; a restart joins late)
                 end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
-                self.ctrl.start_reference_at(tel.x)
+                self._start(k, tel.x)
             view = self._wallclock_view()
             self._step(k, tel, view)
+            if self.state_file is not None and k % PERSIST_EVERY == 0:
+                save_state(self.state_file, self.swarm, self.id, self.digest, AgentState(k, self.ctrl.theta, self.ctrl.z))
             self._prune(k)
             done = k
+
+    def _start(self, k: int, x: np.ndarray) -> None:
+        """The first tick, k, with the vehicle at x: resume from the state file when there is one this
+        agent may resume from (of an earlier tick of this flight), else z = x and theta(0)."""
+        if self.state_file is None or not self.state_file.exists():
+            self.ctrl.start_reference_at(x)
+            return
+        try:
+            saved = load_state(self.state_file, self.swarm, self.id, self.digest, self.ctrl.theta.shape, self.n)
+            if saved.k >= k:
+                raise StateFileError(f"{self.state_file}: its tick {saved.k} is not before this one ({k}): another flight's")
+        except StateFileError as err:
+            print(f"swarm agent {self.id}: {err}; starting fresh", file=sys.stderr, flush=True)
+            self.counts["state_file_refused"] += 1
+            self.ctrl.start_reference_at(x)
+            return
+        self.ctrl.theta, self.resumed_from = saved.theta, saved.k
+        self.ctrl.start_reference_at(saved.z)
+        print(f"swarm agent {self.id}: resumed at tick {k} from the state of tick {saved.k} ({self.state_file})",
+              file=sys.stderr, flush=True)
 
     def stats(self) -> dict[str, Any]:
         c = self.ctrl
         return {"messages_received": {str(j): n for j, n in self.received.items()}, "messages_rejected": dict(self.rejected),
                 "ticks": self.counts["ticks"], "missed_ticks": self.counts["missed_ticks"],
                 "stale_links": self.counts["stale_links"], "fault_dropped": self.counts["fault_dropped"],
+                "state_file_refused": self.counts["state_file_refused"],
+                **({} if self.resumed_from is None else {"resumed_from_tick": self.resumed_from}),
                 "telemetry": self.counts["telemetry"],
                 "qp_solves": c.filter.solves, "qp_infeasible": c.filter.infeasible,
                 "commands_clipped": c.clipped_commands, "parameter_projections": c.projections}
@@ -355,7 +391,7 @@ def main(args: argparse.Namespace) -> int:
     use_batch_scheduling()
     use_compact_runtime()
     with zenoh.open(config_from_args(args)) as session:
-        node = AgentNode(session, args.swarm, scenario, args.id, args.clock)
+        node = AgentNode(session, args.swarm, scenario, args.id, args.clock, args.state_dir)
         freeze_startup_objects()
         code = 0
         try:

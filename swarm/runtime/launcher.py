@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -233,6 +234,9 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         return 2
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "logs").mkdir(exist_ok=True)
+    state_dir = run_dir / "state"  # the agents' persisted states: this run's only
+    shutil.rmtree(state_dir, ignore_errors=True)
+    state_dir.mkdir()
     (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
     swarm = scenario.name.replace("/", "_")
     router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
@@ -257,8 +261,10 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 vehicles = _start_vehicles(launch, scenario, common, clock)
                 launch.start("gateway", ["gateway", *common, *zenoh_args, *vehicles, "--clock", clock], must_finish=flown,
                              grace=scenario.vehicles.landing_timeout + GRACE_S if flown else GRACE_S)
+                persisted = ["--state-dir", str(state_dir)] if clock == "wallclock" else []
                 for i in asm.ids:
-                    launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock], True)
+                    launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock,
+                                                *persisted], True)
                 print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of router {router}, "
                       f"pids {launch.pids()}",
                       file=sys.stderr, flush=True)
