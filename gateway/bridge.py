@@ -108,6 +108,12 @@ class Gateway:
         self._send(vid, lambda link: link.mav.set_position_target_local_ned_encode(
             stamp_ms, vid, 1, 1, VELOCITY_ONLY_MASK, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, 0.0, 0.0))
 
+    def _hold(self, vid: int, stamp_ms: int, position: np.ndarray) -> None:
+        """A position-only setpoint: hold vehicle ``vid`` at ``position`` (m)."""
+        x, y, z = three(position)
+        self._send(vid, lambda link: link.mav.set_position_target_local_ned_encode(
+            stamp_ms, vid, 1, 1, POSITION_ONLY_MASK, x, y, z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+
     def _on_command(self, sample: zenoh.Sample) -> None:
         keep_thread_state()  # runs on Zenoh's thread: one Python thread state for all commands
         vid = self.command_ids.get(str(sample.key_expr))
@@ -199,10 +205,7 @@ class Gateway:
         for vid in self.ids:
             latest = self.latest.get(vid)
             if not self.held[vid] and now - self.last_command[vid] > self.age_limit and latest is not None:
-                x, y, z = three(latest.x)
-                self._send(vid, lambda link: link.mav.set_position_target_local_ned_encode(
-                    latest.k * self.period_ms, vid, 1, 1, POSITION_ONLY_MASK, x, y, z, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-                    0.0, 0.0))
+                self._hold(vid, latest.k * self.period_ms, latest.x)
                 self.held[vid] = True
                 self.counts["held_stale_command"] += 1
 

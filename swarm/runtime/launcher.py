@@ -7,10 +7,10 @@ SITL its firmware) with its output in ``DIR/logs/<name>.log``, dies with the lau
 and on Ctrl-C. A child that dies is named; an agent in a wall-clock run is restarted as the
 scenario's ``[supervision]`` says (:mod:`swarm.supervision_spec`), any other death ends the run.
 Every exit and restart, and how the run ended, go into the recording (:meth:`Recorder.note`), and
-the report is written for a run that did not complete too (``metrics.json``: ``run``). The swarm's own processes stop first
-(a gateway that flies vehicles lands them before it exits, and is given the time to), then what they
-ran on: the vehicles and the router. Live progress comes from the launcher's own Zenoh session,
-which also records every message.
+the report is written for a run that did not complete too (``metrics.json``: ``run``). The swarm's
+own processes stop first (a gateway that flies vehicles lands them before it exits, and is given the
+time to), then what they ran on: the vehicles and the router. Live progress comes from the
+launcher's own Zenoh session, which also records every message.
 """
 
 from __future__ import annotations
