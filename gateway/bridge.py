@@ -36,6 +36,7 @@ import zenoh
 
 from swarm.assembly import agents_in_order
 from swarm.control.sensed import SensedAgents
+from swarm.fault_spec import VehicleSilentSpec
 from swarm.mavlink_udp import (DRAIN_PASSES, POSITION_ONLY_MASK, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp,
                                heartbeat_message, three)
 from swarm.runtime.thread_state import keep_thread_state
@@ -97,6 +98,16 @@ class Gateway:
         self.subscribers = [session.declare_subscriber(command_key(swarm, "*"),
                                                        zenoh.handlers.Callback(self._on_command, indirect=False))]
         self.token = session.liveliness().declare_token(alive_key(swarm, "gateway", 0))
+        self.silences = [(f.vehicle, f.start, math.inf if f.duration is None else f.start + f.duration)
+                         for f in s.faults if isinstance(f, VehicleSilentSpec)]
+
+    def _silenced(self, vid: int, t: float) -> bool:
+        """Whether a ``vehicle_silent`` fault keeps vehicle ``vid``'s report of flight time t (s) from
+        the gateway (counted as ``fault_silenced``): as though its telemetry link were lost."""
+        if self.silences and any(v == vid and start <= t < end for v, start, end in self.silences):
+            self.counts["fault_silenced"] += 1
+            return True
+        return False
 
     def _send(self, vid: int, msg_factory) -> None:
         link = self.links[vid]
@@ -226,10 +237,10 @@ class Gateway:
     def _reports(self, received: list[tuple[int, float, Any]]) -> list[tuple[int, Any]]:
         """(vehicle id, LOCAL_POSITION_NED) of ``received``; a report with a NaN or infinite position
         or velocity is dropped and counted (``not_finite``), so it neither reaches an agent nor
-        supersedes a good one."""
+        supersedes a good one; nor does the report of a vehicle a fault silences."""
         out = []
         for vid, _, msg in received:
-            if msg.get_type() != "LOCAL_POSITION_NED":
+            if msg.get_type() != "LOCAL_POSITION_NED" or self._silenced(vid, msg.time_boot_ms / 1000.0):
                 continue
             if all(map(math.isfinite, (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz))):
                 out.append((vid, msg))

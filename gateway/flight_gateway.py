@@ -155,7 +155,7 @@ class FlightGateway(Gateway):
             report = vehicle.report
             if report is None:
                 continue
-            stale = now - report.at > STALE_REPORT_PERIODS * self.period
+            stale = now - report.at > STALE_REPORT_PERIODS * self.period or self._silenced(vid, k * self.period)
             # the others sense it even when its report is not sent: a silent one where its autopilot takes it
             self.positions[a], self.velocities[a], self.margins[a] = \
                 vehicle.reckoned(now) if stale else (report.x, report.v, 0.0)

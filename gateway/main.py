@@ -32,7 +32,8 @@ def _links(args: argparse.Namespace) -> list[str]:
 
 def main(args: argparse.Namespace) -> int:
     use_compact_runtime()
-    vehicles = load_scenario(args.scenario, args.overrides).vehicles
+    scenario = load_scenario(args.scenario, args.overrides)
+    vehicles = scenario.vehicles
     flown = vehicles.flown
     if not flown and not args.ports:
         print("swarm gateway: the bundled plant's vehicles need --ports", file=sys.stderr)
@@ -41,7 +42,7 @@ def main(args: argparse.Namespace) -> int:
         print("swarm gateway: vehicles flown through an autopilot fly in real time: use --clock wallclock",
               file=sys.stderr)
         return 2
-    age_limit = vehicles.command_age_limit if args.command_age_limit is None else args.command_age_limit
+    age_limit = vehicles.age_limit(scenario.control_period) if args.command_age_limit is None else args.command_age_limit
     with zenoh.open(config_from_args(args)) as session:
         if flown:
             gw: Gateway = FlightGateway(session, args.swarm, args.scenario, args.overrides, _links(args), age_limit)

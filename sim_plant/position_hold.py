@@ -9,12 +9,13 @@ On a plant x' = A x + Lambda v + d (the paper's plant with B u = v; A, Lambda un
 d a bounded disturbance) the error obeys e'' + (Lambda K_p - A) e' + Lambda K_i e = -d' per axis
 (A, Lambda scalar on each axis): the hold is stable when Lambda K_p > A and K_i > 0, and takes up a
 constant disturbance and the A p that zero velocity cannot (e = 0, I = -(A p + d) / (Lambda K_i)).
-The paper's plant (A = 0.25/s, Lambda = 0.7) under K_p = 3/s, K_i = 1/s^2: roots -0.53 and -1.32.
+The paper's plant (A = 0.25/s, Lambda = 0.7) under K_p = 15/s, K_i = 20/s^2: roots -1.7 and -8.6.
 
-A hold that takes over from a vehicle's commands starts bumplessly: its integral starts at the
-velocity the vehicle was flying (``I(0) = v_last / K_i``), which held it against that same A p + d,
-so the paper's vehicle does not first fall off by (A p + d) / (Lambda K_p - A) (~1.4 m at 10 m from
-the origin) while the integral builds up.
+A hold starts from zero integral, so it stops a vehicle in motion at once (the paper's vehicles are
+first order: their velocity is their input): it must not carry on the velocity the vehicle was
+flying, which had it travel on by v / sqrt(Lambda K_i)-ish before turning back (2 m from 5 m/s under
+K_p = 3/s, K_i = 1/s^2, into an obstacle). What it gives up is the first moments' fall-off by
+(A p + d) / (Lambda K_p - A) while the integral builds up; stiff gains keep that small.
 """
 
 from __future__ import annotations
@@ -44,22 +45,20 @@ class PositionHold:
     def holding(self) -> bool:
         return self.point is not None
 
-    def hold(self, point: np.ndarray, velocity: np.ndarray | None = None) -> None:
-        """Hold at ``point`` (m) from now on; the first velocity, at the point, is ``velocity`` (m/s, the
-        one the vehicle was flying; zero when not given or without an integral gain)."""
+    def hold(self, point: np.ndarray) -> None:
+        """Hold at ``point`` (m) from now on, the integral from zero."""
         self.point = np.array(point, dtype=float)
-        carried = velocity is not None and self.integral_gain > 0.0
-        self._integral = np.asarray(velocity, dtype=float) / self.integral_gain if carried else np.zeros_like(self.point)
+        self._integral = np.zeros_like(self.point)
 
     def release(self) -> None:
         """Stop holding (the vehicle flies its setpoints again)."""
         self.point = self._integral = None
 
-    def velocity(self, x: np.ndarray, dt: float, flying: np.ndarray | None = None) -> np.ndarray:
+    def velocity(self, x: np.ndarray, dt: float) -> np.ndarray:
         """The velocity to fly for the next ``dt`` s (m/s) with the vehicle at ``x`` (m); when it was not
-        holding yet, it holds at ``x`` from ``flying`` (m/s, see :meth:`hold`)."""
+        holding yet, it holds at ``x`` from now."""
         if self.point is None or self._integral is None:
-            self.hold(x, flying)
+            self.hold(x)
         assert self.point is not None and self._integral is not None
         error = self.point - x
         self._integral = self._integral + error * dt

@@ -8,8 +8,8 @@ component drops the setpoint, counted as ``bad_setpoints`` in plant.json).
 The paper's vehicles are unstable with zero input (x' = A x + ... with A > 0), so in wall clock the
 plant holds a vehicle in position itself, as an autopilot would (:class:`PositionHold`, its velocity
 flown as u = B^+ v): at a position-only setpoint (type_mask ``POSITION_ONLY_MASK``: the gateway's
-hold when a vehicle's commands stop) and when no setpoint has come for ``SETPOINT_TIMEOUT`` (the
-gateway is gone). The next velocity setpoint ends the hold.
+hold when a vehicle's commands stop) and when no setpoint has come for ``SETPOINT_TIMEOUT_PERIODS``
+control periods (the gateway is gone). The next velocity setpoint ends the hold.
 
 Two clocks:
 
@@ -48,8 +48,8 @@ HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 RESEND_AFTER = 1.0
-SETPOINT_TIMEOUT = 1.0  # s without a setpoint after which a wall-clock vehicle holds its position
-HOLD_GAIN, HOLD_INTEGRAL_GAIN = 3.0, 1.0  # 1/s, 1/s^2: stable for the paper's plant (sim_plant.position_hold)
+SETPOINT_TIMEOUT_PERIODS = 5  # control periods without a setpoint after which a wall-clock vehicle holds
+HOLD_GAIN, HOLD_INTEGRAL_GAIN = 15.0, 20.0  # 1/s, 1/s^2: stiff and stable for the paper's plant (sim_plant.position_hold)
 
 
 def lateness_summary(lateness_s: list[float], period: float) -> dict[str, float | int] | None:
@@ -144,7 +144,7 @@ class VehicleServer:
             if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == POSITION_ONLY_MASK:
                 point = np.array([msg.x, msg.y, msg.z][:m], dtype=float)
                 if np.isfinite(point).all():
-                    self.holds[vid].hold(point, self.b @ self.u[self.index[vid]])  # from the velocity it flew
+                    self.holds[vid].hold(point)
                     got.pop(vid, None)  # the hold came after any velocity setpoint of the period
                 else:
                     self.bad_setpoints += 1
@@ -225,8 +225,8 @@ class VehicleServer:
                     hold.release()
                     self.u[a] = got[vid][1]
                     last_setpoint[vid] = now
-                elif hold.holding or now - last_setpoint[vid] > SETPOINT_TIMEOUT:
-                    self.u[a] = self.b_pinv @ hold.velocity(self.x[a], self.period, self.b @ self.u[a])
+                elif hold.holding or now - last_setpoint[vid] > SETPOINT_TIMEOUT_PERIODS * self.period:
+                    self.u[a] = self.b_pinv @ hold.velocity(self.x[a], self.period)
                     self.held_periods += 1
             self._integrate_period()
             self._report()

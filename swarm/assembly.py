@@ -17,7 +17,8 @@ from swarm.control.safety_buffer import EtaBarBuffer, ScheduleBuffer, corollary1
 from swarm.graph import Graph
 from swarm.obstacles import build_barriers
 from swarm.scenario import AgentSpec, EtaBarUpsilon, Scenario
-from swarm.sim.network import LinkDrop, LinkSchedule, NeighbourNetwork
+from swarm.link_faults import LinkFaults
+from swarm.sim.network import NeighbourNetwork
 from sim_plant.copter_plant import CopterPlant
 from sim_plant.uncertain_plant import UncertainLinearPlant
 
@@ -158,10 +159,9 @@ class Assembly:
         )
         return AgentController(settings, self.x0[k], theta0)
 
-    def link_schedule(self) -> LinkSchedule:
-        """The scenario's scheduled link drops."""
-        return LinkSchedule(tuple(LinkDrop(frozenset(f.edge), f.start, math.inf if f.duration is None else f.start + f.duration)
-                                  for f in self.scenario.faults))
+    def link_faults(self) -> LinkFaults:
+        """The scenario's scheduled link faults."""
+        return LinkFaults.of(self.scenario.faults)
 
     def network(self) -> NeighbourNetwork:
         """The simulated delivery of neighbour data for this scenario."""
@@ -169,7 +169,7 @@ class Assembly:
         net = s.network
         every = 1 if net.neighbour_rate is None else int(round((1.0 / net.neighbour_rate) / period))
         return NeighbourNetwork(self.graph, every, period if net.delay is None else net.delay, net.drop_probability,
-                                net.seed, net.age_limit, self.link_schedule())
+                                net.seed, net.age_limit, self.link_faults())
 
 
 def assemble(s: Scenario) -> Assembly:

@@ -44,6 +44,7 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     from swarm.assembly import assemble
+    from swarm.fault_spec import LINK_KINDS, describe
     from swarm.sim.run import run_simulation
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -59,6 +60,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"simulating {asm.scenario.name} ({len(asm.ids)} agents, law {asm.scenario.controller.law}, "
               f"{asm.scenario.simulation.duration:g} s)")
+    unsimulated = [describe(f) for f in scenario.faults if f.kind not in LINK_KINDS]
+    if unsimulated:
+        print(f"swarm sim: flying without the faults that act on processes and vehicles ({'; '.join(unsimulated)}): "
+              f"swarm run applies them", file=sys.stderr)
     metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots)
     keys = ("safe", "min_h", "collided_agents", "final_formation_error", "settled_formation_error",
             "final_equilibrium_error", "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
@@ -213,8 +218,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--links", help="vehicles flown through an autopilot: comma-separated pymavlink connection strings "
                                    "in id order (default: the scenario's agents[k].vehicle.link)")
     p.add_argument("--command-age-limit", type=float,
-                   help="wall clock: zero velocity when a vehicle's last command is older (s; default "
-                        "vehicles.command_age_limit of the scenario, 0.5 s unless it says otherwise)")
+                   help="wall clock: hold a vehicle in position when its last command is older (s; default "
+                        "the scenario's vehicles.command_age_limit: 0.5 s for vehicles flown through an autopilot, "
+                        "3 control periods for the paper's)")
     p.add_argument("--startup-timeout", type=float, default=170.0, help="wait this long for every agent (s)")
     p.set_defaults(func=_node("gateway.main"))
 

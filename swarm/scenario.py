@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
 from swarm.control.regressors import Omega
+from swarm.fault_spec import FaultSpec
 from swarm.obstacles import build_barriers
 from swarm.overrides import OverrideError, apply_override
 from swarm.strict_model import StrictModel as _Strict
@@ -170,13 +171,6 @@ class NetworkSpec(_Strict):
     age_limit: float | None = Field(None, gt=0.0)
 
 
-class LinkDropSpec(_Strict):
-    kind: Literal["link_drop"] = "link_drop"
-    edge: tuple[int, int]
-    start: float = Field(ge=0.0)
-    duration: float | None = Field(None, gt=0.0)
-
-
 class CircleSpec(_Strict):
     shape: Literal["circle"]
     center: Vector
@@ -228,7 +222,7 @@ class Scenario(_Strict):
     interagent: InteragentSpec | None = None
     limits: LimitsSpec = LimitsSpec()
     network: NetworkSpec = NetworkSpec()
-    faults: list[LinkDropSpec] = []
+    faults: list[FaultSpec] = []
     vehicles: VehiclesSpec = VehiclesSpec()
     supervision: SupervisionSpec = SupervisionSpec()
 
@@ -381,9 +375,14 @@ def _cross_problems(s: Scenario) -> list[str]:
             if ob.angle_deg != 0.0 and n != 2:
                 out.append(f"obstacles[{k}].angle_deg: a rotation angle is defined only for n = 2")
     edge_set = {tuple(sorted(e)) for e in s.graph.edges}
+    ids = {a.id for a in s.agents}
     for k, fault in enumerate(s.faults):
-        if tuple(sorted(fault.edge)) not in edge_set:
-            out.append(f"faults[{k}].edge: {list(fault.edge)} is not an edge of graph.edges")
+        edge = getattr(fault, "edge", None)
+        if edge is not None and tuple(sorted(edge)) not in edge_set:
+            out.append(f"faults[{k}].edge: {list(edge)} is not an edge of graph.edges")
+        for key in ("agent", "vehicle"):
+            if getattr(fault, key, None) not in (None, *ids):
+                out.append(f"faults[{k}].{key}: {getattr(fault, key)} is not an agent id (ids {sorted(ids)})")
     if s.plant.model == "copter":
         if m != n or not np.allclose(s.matrix(s.plant.B, n, m), np.eye(n)) or np.any(s.matrix(s.plant.A, n, n)):
             out.append("plant.model: the copter model is a velocity-commanded vehicle: it needs A = 0 and B = I")

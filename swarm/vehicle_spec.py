@@ -36,6 +36,8 @@ if TYPE_CHECKING:
 Backend = Literal["plant", "mavlink", "ardupilot-sitl", "px4-sitl"]
 AutopilotName = Literal["none", "ardupilot", "px4"]
 SITL_AUTOPILOT = {"ardupilot-sitl": "ardupilot", "px4-sitl": "px4"}
+FLOWN_AGE_LIMIT_S = 0.5
+PAPER_HOLD_AFTER_PERIODS = 3
 SETPOINT_TIMEOUT_S = {"ardupilot": ("GUID_TIMEOUT", 3.0), "px4": ("COM_OF_LOSS_T", 1.0)}  # defaults of both firmwares
 PX4_SITL_MAX = 10  # PX4 instances 10 and up all send to UDP 14549
 
@@ -77,7 +79,7 @@ class VehiclesSpec(StrictModel):
     altitude: float = Field(5.0, gt=0.0)
     binary: str | None = Field(None, min_length=1)
     params: dict[str, float] = {}
-    command_age_limit: float = Field(0.5, gt=0.0)
+    command_age_limit: float | None = Field(None, gt=0.0)  # s; None: age_limit()'s default
     heartbeat_timeout: float = Field(3.0, gt=0.0)
     agent_lost_land_after: float = Field(5.0, ge=0.0)
     landing_timeout: float = Field(150.0, gt=0.0)
@@ -86,6 +88,16 @@ class VehiclesSpec(StrictModel):
                                                       "them, for autopilots that fly velocity on their velocity "
                                                       "estimate alone (PX4); gateway/position_anchor.py")
     emulation: EmulationSpec = EmulationSpec()
+
+    def age_limit(self, period: float) -> float:
+        """How old (s) a vehicle's last command may be before the gateway holds it in position:
+        ``command_age_limit``, by default ``FLOWN_AGE_LIMIT_S`` for vehicles flown through an autopilot
+        and ``PAPER_HOLD_AFTER_PERIODS`` control periods (``period``, s) for the paper's vehicles,
+        whose last command is safe for one period only: at 5 m/s a command flown 0.5 s on took a
+        vehicle 2 m on, into an obstacle, while 3 periods at 50 Hz are 0.3 m."""
+        if self.command_age_limit is not None:
+            return self.command_age_limit
+        return FLOWN_AGE_LIMIT_S if self.flown else PAPER_HOLD_AFTER_PERIODS * period
 
     def default_autopilot(self) -> str:
         """The autopilot of vehicles that do not name their own."""
@@ -170,7 +182,7 @@ def vehicle_problems(s: Scenario) -> list[str]:
                    "velocity: it needs plant.A = 0")
     for pilot in sorted(flown):
         name, timeout = SETPOINT_TIMEOUT_S[pilot]
-        if v.command_age_limit >= timeout:
-            out.append(f"vehicles.command_age_limit: {v.command_age_limit:g} s must be shorter than {pilot}'s {name} "
+        if v.age_limit(s.control_period) >= timeout:
+            out.append(f"vehicles.command_age_limit: {v.age_limit(s.control_period):g} s must be shorter than {pilot}'s {name} "
                        f"({timeout:g} s), so that the gateway holds a vehicle before its autopilot times out")
     return out

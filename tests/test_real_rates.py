@@ -29,7 +29,7 @@ def test_paper_law_fails_at_these_rates(name):
 @pytest.mark.slow
 @pytest.mark.timeout(200)
 def test_line_split_keeps_agents_apart():
-    m = run("rates/line_split")
+    m = run("faults/line_split")
     assert m["safe"] and not m["collided_agents"]
     assert m["min_interagent_distance"] >= m["safety_radius"]
     assert m["neighbour_messages"]["blocked"] > 0
@@ -40,7 +40,7 @@ def test_line_split_keeps_agents_apart():
 @pytest.mark.slow
 @pytest.mark.timeout(200)
 def test_line_split_with_the_paper_law_makes_the_halves_meet():
-    m = run("rates/line_split", paper=True, overrides=("simulation.control_rate=1000",))
+    m = run("faults/line_split", paper=True, overrides=("simulation.control_rate=1000",))
     assert not m["diverged"]
     assert m["min_interagent_distance"] < 0.01 and not m["safe"]
 
@@ -48,7 +48,7 @@ def test_line_split_with_the_paper_law_makes_the_halves_meet():
 @pytest.mark.slow
 @pytest.mark.timeout(200)
 def test_link_blip_recovers():
-    m = run("rates/ring_link_blip")
+    m = run("faults/ring_link_drop")
     assert m["safe"]
     assert m["final_formation_error"] < 0.05
     assert m["neighbour_messages"]["stale_uses"] > 0  # the age limit dropped the dead link

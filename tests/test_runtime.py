@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import zenoh
 
+from swarm.link_faults import unit_draw
 from swarm.runtime.session import session_config
 from swarm.wire import SCHEMA_VERSION, command_key, state_key, telemetry_key
 
@@ -83,7 +84,7 @@ def test_a_killed_agent_stops_a_lockstep_run_and_is_named_and_the_partial_run_re
     os.kill(agent3, signal.SIGKILL)
     code, _, err = finish(proc, 60)
     assert code == 1
-    assert "agent 3 exited with status -9; stopping the run (every lockstep tick waits for every agent)" in err
+    assert "agent 3 exited with status -9; stopping the run (every lockstep tick waits for every process)" in err
     assert all_gone(pids)
     run = json.loads((tmp_path / "metrics.json").read_text())["run"]
     assert not run["completed"] and run["ended"] == "agent 3 exited with status -9"
@@ -223,19 +224,35 @@ def test_monitor_shows_a_live_swarm(tmp_path):
     assert all_gone(pids)
 
 
-@pytest.mark.timeout(200)
-def test_link_faults_are_injected_and_the_lockstep_run_still_matches(tmp_path):
-    overrides = ("simulation.duration=5", "faults.0.start=1.0")
-    proc = start_run(SCENARIOS / "rates" / "line_split.toml", tmp_path, *sum((["--set", o] for o in overrides), []), "--quiet")
+def lockstep_matches_the_simulator(name: str, overrides: tuple[str, ...], tmp_path) -> dict:
+    """``swarm run deploy/scenarios/<name>.toml`` in lockstep: its metrics, once its final positions are
+    checked to be the simulator's."""
+    proc = start_run(SCENARIOS / f"{name}.toml", tmp_path, *sum((["--set", o] for o in overrides), []), "--quiet")
     code, _, err = finish(proc, 180)
     assert code == 0, err
     net = json.loads((tmp_path / "metrics.json").read_text())
-    sim = run_metrics("rates/line_split", overrides=overrides)
+    sim = run_metrics(name, overrides=overrides)
     for i in "1234":
         assert np.allclose(net["final_positions"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
+    assert net["safe"]
+    return net
+
+
+@pytest.mark.timeout(200)
+def test_link_faults_are_injected_and_the_lockstep_run_still_matches(tmp_path):
+    net = lockstep_matches_the_simulator("faults/line_split", ("simulation.duration=5", "faults.0.start=1.0"), tmp_path)
     # 2 and 3 stopped hearing each other at t = 1 s (50 ticks in), the others did not.
     assert net["messages_received"]["2"]["3"] < 60 and net["messages_received"]["2"]["1"] >= 249
-    assert net["safe"]
+
+
+@pytest.mark.timeout(200)
+def test_partial_loss_and_delay_in_lockstep_lose_and_delay_what_the_simulator_does(tmp_path):
+    overrides = ("simulation.duration=5", "faults.0.start=1.0", "faults.1.start=1.5")
+    net = lockstep_matches_the_simulator("faults/lossy_links", overrides, tmp_path)
+    # 1-2 loses 30 % of the 200 messages each way from t = 1 s to the end: the draws say which
+    lost = sum(unit_draw(1, 2, k) < 0.3 for k in range(50, 250))
+    assert 249 - lost <= net["messages_received"]["2"]["1"] <= 250 - lost and 40 < lost < 80  # the last may be late
+    assert net["messages_received"]["4"]["3"] >= 249  # delayed, not lost
 
 
 def test_lockstep_refuses_random_loss(tmp_path):

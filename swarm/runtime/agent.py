@@ -15,7 +15,9 @@ Clocks:
     Each telemetry report from the vehicle triggers a step with the newest neighbour data that is
     younger than ``network.age_limit`` (older data counts as a dropped link; the age runs from the
     tick at which the agent took the message in, at most one period after it arrived). Reports
-    that arrive while a step is still running are skipped and counted as missed ticks. The
+    that arrive while a step is still running are skipped and counted as missed ticks; a jump of more
+than ``TELEMETRY_GAP_S`` is telemetry that did not come at all (a silent vehicle, a gateway
+restarting), counted as ``gap_ticks``. The
     reference model starts at the vehicle's first reported position (z0 = x(t0): a flown vehicle
     hovers near, not at, its x0). An agent whose first report is not the flight's first joins a
     flight in progress (a restart): it has queried its neighbours' latest states. With a state
@@ -30,15 +32,17 @@ forged tick can neither freeze the lockstep nor take a wall-clock agent past its
 wall-clock tick inside the flight looks like a gateway's catch-up; only authenticated sessions keep
 it out.)
 
-Fault injection: the scenario's scheduled link drops (``[[faults]] kind = "link_drop"``) are applied
-by the receiving agent - a neighbour's state produced while the link is down is discarded (counted
-as ``fault_dropped``), exactly as ``swarm sim`` blocks it, so a lockstep run with link faults still
+Fault injection: the scenario's link faults (``[[faults]]`` of kind ``link_drop``, ``link_loss``,
+``link_delay``; :mod:`swarm.link_faults`) are applied by the receiving agent - a neighbour's state
+they lose is discarded (counted as ``fault_dropped``), one they delay is used only once its delay
+has passed - exactly as ``swarm sim`` applies them, so a lockstep run with link faults still
 reproduces the simulator. Random loss and extra delay (``[network]``) are the simulator's only.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections import Counter
@@ -53,6 +57,8 @@ from swarm.assembly import assemble
 from swarm.control.agent_controller import AgentController, NeighbourData
 from swarm.control.qp_filter import FilterStatus
 from swarm.control.sensed import SensedAgents
+from swarm.fault_spec import LINK_KINDS
+from swarm.link_faults import TIME_EPS
 from swarm.runtime.agent_state_file import (AgentState, StateFileError, load_state, save_state, scenario_digest,
                                             state_path)
 from swarm.runtime.heap import freeze_startup_objects
@@ -72,6 +78,7 @@ CHANNEL_CAPACITY = 256
 PRUNE_EVERY = 25  # ticks between clean-ups of old neighbour states and telemetry
 WARM_UP_STEPS = 5
 PERSIST_EVERY = 10  # ticks between writes of the agent's state file
+TELEMETRY_GAP_S = 0.5  # telemetry that skips more than this (s) did not come (a fault), it was not missed
 
 
 def lockstep_problems(s: Scenario) -> list[str]:
@@ -83,6 +90,9 @@ def lockstep_problems(s: Scenario) -> list[str]:
         out.append("network.delay: a lockstep run delivers neighbour data exactly one control period late")
     if net.neighbour_rate is not None and abs(1.0 / net.neighbour_rate - s.control_period) > 1e-12:
         out.append("network.neighbour_rate: a lockstep run publishes neighbour data at the control rate")
+    for k, fault in enumerate(s.faults):
+        if fault.kind not in LINK_KINDS:
+            out.append(f"faults[{k}].kind: {fault.kind} acts on processes and vehicles in real time (use --clock wallclock)")
     return out
 
 
@@ -113,7 +123,8 @@ class AgentNode:
         self.vehicles = set(asm.ids)
         self.sensing = scenario.interagent is not None and scenario.interagent.enabled
         self.age_limit = scenario.network.age_limit
-        self.links = asm.link_schedule()
+        self.links = asm.link_faults()
+        self.kept_ticks = 2 + math.ceil(self.links.max_delay() / self.period)  # ticks a delayed state may wait
         self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
         self.newest: dict[int, int] = {j: -1 for j in self.neighbours}  # newest accepted tick of each neighbour
         self.telemetry: dict[int, TelemetryMsg] = {}
@@ -209,7 +220,7 @@ class AgentNode:
 
     def _on_state(self, payload: bytes, sender: int) -> None:
         msg = decode_state(payload, sender, self.n, self.m, self.q)
-        if self.links.down(sender, self.id, msg.t):
+        if self.links.lost(sender, self.id, msg.k, msg.t):
             self.counts["fault_dropped"] += 1
             return
         known = self.states[sender]
@@ -260,18 +271,21 @@ class AgentNode:
         self.pruned_at = k
         for j, known in self.states.items():
             newest = self.newest[j]
-            for old in [kk for kk in known if kk < k - 2 and kk != newest]:
+            for old in [kk for kk in known if kk < k - self.kept_ticks and kk != newest]:
                 del known[old]
         for old in [kk for kk in self.telemetry if kk < k - 2]:
             del self.telemetry[old]
 
     def _lockstep_view(self, k: int) -> dict[int, NeighbourData]:
-        """Neighbour data for tick k: each neighbour's newest state of a tick before k, unless it is
-        older than the age limit (the simulator's one-period-late delivery, link drops included)."""
+        """Neighbour data for tick k: each neighbour's newest state of a tick before k (of one a link
+        fault delays, one that has arrived by tick k), unless it is older than the age limit (the
+        simulator's one-period-late delivery, link faults included)."""
         view: dict[int, NeighbourData] = {}
         t = k * self.period
         for j in self.neighbours:
-            earlier = [kk for kk in self.states[j] if kk < k]
+            delayed = self.links.delays(j, self.id)
+            earlier = [kk for kk, (_, msg) in self.states[j].items() if kk < k and (
+                not delayed or msg.t + self.period + self.links.delay(j, self.id, msg.t) <= t + TIME_EPS)]
             if not earlier:
                 continue
             msg = self.states[j][max(earlier)][1]
@@ -284,7 +298,7 @@ class AgentNode:
     def _await_tick(self, k: int) -> None:
         """Block until the telemetry of tick k and the awaited neighbours' states of tick k - 1 are in."""
         t_prev = (k - 1) * self.period
-        awaited = [j for j in self.neighbours if k > 0 and not self.links.down(j, self.id, t_prev)]
+        awaited = [j for j in self.neighbours if k > 0 and not self.links.lost(j, self.id, k - 1, t_prev)]
         limit = STARTUP_TIMEOUT if k == 0 else WAIT_TIMEOUT
         try:
             with deadline(limit):
@@ -308,16 +322,31 @@ class AgentNode:
             self._prune(k)
 
     def _wallclock_view(self) -> dict[int, NeighbourData]:
-        """Each neighbour's newest state, unless it was taken in longer than the age limit ago."""
+        """Each neighbour's newest state (of one a link fault delays, the newest whose delay has passed
+        since it was taken in), unless it was taken in longer than the age limit ago."""
         now, view = time.monotonic(), {}
         for j in self.neighbours:
             if self.newest[j] >= 0:
-                taken, msg = self.states[j][self.newest[j]]
+                held = self.states[j][self.newest[j]] if not self.links.delays(j, self.id) else self._delayed(j, now)
+                if held is None:
+                    continue
+                taken, msg = held
                 if self.age_limit is None or now - taken <= self.age_limit:
                     view[j] = NeighbourData(msg.x, msg.z)
                 else:
                     self.counts["stale_links"] += 1
         return view
+
+    def _delayed(self, j: int, now: float) -> tuple[float, StateMsg] | None:
+        """Neighbour j's newest state whose link-fault delay has passed since it was taken in, with the
+        time it became usable (the age limit runs from there); None while none has."""
+        known = self.states[j]
+        for kk in sorted(known, reverse=True):
+            taken, msg = known[kk]
+            usable = taken + self.links.delay(j, self.id, msg.t)
+            if usable <= now:
+                return usable, msg
+        return None
 
     def run_wallclock(self) -> None:
         """Step on each new telemetry report until the flight time is over (by the vehicle's clock,
@@ -337,7 +366,8 @@ class AgentNode:
                 raise TimeoutError(f"no telemetry for {STARTUP_TIMEOUT:.0f} s") from None
             self._drain()
             k = self.latest_tick
-            self.counts["missed_ticks"] += max(0, k - done - 1) if done >= 0 else 0
+            skipped = max(0, k - done - 1) if done >= 0 else 0
+            self.counts["gap_ticks" if skipped * self.period > TELEMETRY_GAP_S else "missed_ticks"] += skipped
             tel = self.telemetry[k]
             if end_at is None:  # z starts at the vehicle (a flown vehicle hovers near x0; a restart joins late)
                 end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
@@ -373,6 +403,7 @@ class AgentNode:
         c = self.ctrl
         return {"messages_received": {str(j): n for j, n in self.received.items()}, "messages_rejected": dict(self.rejected),
                 "ticks": self.counts["ticks"], "missed_ticks": self.counts["missed_ticks"],
+                "gap_ticks": self.counts["gap_ticks"],
                 "stale_links": self.counts["stale_links"], "fault_dropped": self.counts["fault_dropped"],
                 "state_file_refused": self.counts["state_file_refused"],
                 **({} if self.resumed_from is None else {"resumed_from_tick": self.resumed_from}),

@@ -15,16 +15,13 @@ launcher's own Zenoh session, which also records every message.
 
 from __future__ import annotations
 
-import ctypes
 import json
-import os
 import shutil
 import signal
 import socket
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -34,6 +31,8 @@ import zenoh
 from swarm.assembly import assemble
 from swarm.recording import COUNTERS_KINDS, RECORDED_KINDS, Recorder, RecordingError
 from swarm.runtime.agent import lockstep_problems
+from swarm.runtime.children import GRACE_S, Child, Launch
+from swarm.runtime.fault_plan import FaultPlan
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
@@ -42,101 +41,10 @@ from swarm.runtime.session import session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
 from swarm.supervision_spec import SupervisionSpec
-from swarm.wire import Rejected, decode_status, decode_telemetry, status_key, telemetry_key
+from swarm.wire import Rejected, TelemetryMsg, decode_status, decode_telemetry, status_key, telemetry_key
 
-GRACE_S = 5.0
 STALL_S = 60.0
 STARTUP_S = 200.0
-PR_SET_PDEATHSIG = 1
-
-
-def _die_with_parent() -> None:
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-@dataclass
-class Child:
-    """A started process: ``must_finish`` (the run is over when all such have exited 0), ``base``
-    (what the swarm runs on: stopped after the rest), ``grace`` (s between SIGTERM and SIGKILL) and
-    how to start it again; ``restart_at`` (monotonic s) is set while it waits to be restarted."""
-
-    name: str
-    proc: subprocess.Popen
-    log: Path
-    must_finish: bool
-    base: bool = False
-    grace: float = GRACE_S
-    argv: list[str] = field(default_factory=list)
-    cwd: Path | None = None
-    env: dict[str, str] | None = None
-    restarts: int = 0
-    restart_at: float | None = None
-
-
-@dataclass
-class Launch:
-    """The children of one run and how to stop them."""
-
-    run_dir: Path
-    children: list[Child] = field(default_factory=list)
-
-    def start(self, name: str, argv: list[str], must_finish: bool, base: bool = False, grace: float = GRACE_S) -> Child:
-        """Start ``swarm <argv>``."""
-        return self.start_program(name, [sys.executable, "-m", "swarm.cli", *argv], must_finish, base, grace)
-
-    def start_program(self, name: str, argv: list[str], must_finish: bool, base: bool = False, grace: float = GRACE_S,
-                      cwd: Path | None = None, env: dict[str, str] | None = None) -> Child:
-        """Start any program, logging to ``logs/<name>.log``."""
-        log = self.run_dir / "logs" / f"{name.replace(' ', '_')}.log"
-        child = Child(name, _spawn(argv, log, "wb", cwd, env), log, must_finish, base, grace, argv, cwd, env)
-        self.children.append(child)
-        return child
-
-    def restart(self, child: Child) -> None:
-        """Start ``child`` again with the same command, its output appended to its log."""
-        child.proc = _spawn(child.argv, child.log, "ab", child.cwd, child.env)
-        child.restarts += 1
-        child.restart_at = None
-
-    def failed(self) -> Child | None:
-        """A child that exited non-zero, or a long-lived one that exited at all (not one waiting to be
-        restarted)."""
-        for c in self.children:
-            code = c.proc.poll()
-            if c.restart_at is None and code is not None and (code != 0 or not c.must_finish):
-                return c
-        return None
-
-    def due(self, now: float) -> list[Child]:
-        """The children whose restart time has come."""
-        return [c for c in self.children if c.restart_at is not None and c.restart_at <= now]
-
-    def finished(self) -> bool:
-        return all(c.proc.poll() == 0 for c in self.children if c.must_finish)
-
-    def stop_all(self) -> None:
-        """SIGTERM to the swarm's processes, then - once they are gone - to the ones it ran on."""
-        for base in (False, True):
-            group = [c for c in reversed(self.children) if c.base == base]
-            for c in group:
-                if c.proc.poll() is None:
-                    c.proc.send_signal(signal.SIGTERM)
-            start = time.monotonic()
-            for c in group:
-                try:
-                    c.proc.wait(max(0.1, start + c.grace - time.monotonic()))
-                except subprocess.TimeoutExpired:
-                    c.proc.kill()
-                    c.proc.wait()
-
-    def pids(self) -> list[int]:
-        return [c.proc.pid for c in self.children]
-
-
-def _spawn(argv: list[str], log: Path, mode: str, cwd: Path | None, env: dict[str, str] | None) -> subprocess.Popen:
-    with log.open(mode) as out:
-        return subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, cwd=cwd,
-                                env=None if env is None else {**os.environ, **env}, preexec_fn=_die_with_parent)
 
 
 def _wait_for_line(log: Path, text: str, proc: subprocess.Popen, timeout: float) -> None:
@@ -162,9 +70,10 @@ def _phases(rec: Recorder, ids: tuple[int, ...], swarm: str) -> str:
     return ": vehicles " + ", ".join(phases) if any(not p.endswith(" -") for p in phases) else ""
 
 
-def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, elapsed: float) -> str:
-    xs, known = {}, set(asm.ids)
-    for i in asm.ids:
+def _latest_telemetry(rec: Recorder, scenario: Scenario, ids: tuple[int, ...], swarm: str) -> dict[int, TelemetryMsg]:
+    """Each vehicle's newest telemetry the recorder has seen (none for a vehicle not heard from)."""
+    xs, known = {}, set(ids)
+    for i in ids:
         payload = rec.latest.get(telemetry_key(swarm, i))
         if payload is None:
             continue
@@ -172,6 +81,11 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
             xs[i] = decode_telemetry(payload, i, scenario.n, known)
         except Rejected:
             continue
+    return xs
+
+
+def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, elapsed: float) -> str:
+    xs = _latest_telemetry(rec, scenario, asm.ids, swarm)
     if not xs:
         return "  waiting for telemetry" + _phases(rec, asm.ids, swarm)
     t = max(m.t for m in xs.values())
@@ -254,7 +168,9 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     status, ended = 1, "the launcher failed"
     try:
         r = launch.start("router", ["router", "--listen", router], must_finish=False)
-        _wait_for_line(r.log, "router listening", r.proc, 20.0)
+        r.ready_line = "router listening"
+        _wait_for_line(r.log, r.ready_line, r.proc, 20.0)
+        r.ready = 1
         with zenoh.open(session_config("peer", [router])) as session:
             rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS)
             try:
@@ -305,17 +221,28 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     return status
 
 
-def _refusal(child: Child, supervision: SupervisionSpec, clock: str) -> str | None:
+def _refusal(child: Child, supervision: SupervisionSpec, clock: str, flown: bool) -> str | None:
     """Why ``child``, which died, is not restarted; None when it is."""
-    if not child.name.startswith("agent "):
-        return "only agents are restarted"
+    role = "agents" if child.name.startswith("agent ") else child.name
+    if role not in ("agents", "gateway", "router"):
+        return "the vehicles' own processes are not restarted: they hold the flight's state"
     if clock == "lockstep":
-        return "every lockstep tick waits for every agent"
-    if supervision.agents == "stop":
-        return "supervision.agents = \"stop\""
+        return "every lockstep tick waits for every process"
+    if role == "gateway" and flown:
+        return "a gateway that flies vehicles through their autopilots would fly their take-off again"
+    if getattr(supervision, role) == "stop":
+        return f"supervision.{role} = \"stop\""
     if child.restarts >= supervision.max_restarts:
         return f"it was restarted {child.restarts} times, supervision.max_restarts"
     return None
+
+
+def _noting(rec: Recorder):
+    """:meth:`Recorder.note` that also prints the event."""
+    def note(process: str, event: str, detail: str) -> None:
+        rec.note(process, event, detail)
+        print(f"{process}: {event} ({detail})", file=sys.stderr, flush=True)
+    return note
 
 
 def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, clock: str, quiet: bool, interrupted,
@@ -326,21 +253,27 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
     last_print = time.monotonic()
     last_change, last_total = time.monotonic(), 0
     supervision = scenario.supervision
+    plan = FaultPlan(list(scenario.faults) if clock == "wallclock" else [])
     while True:
         time.sleep(0.05)
         now = time.monotonic()
         if interrupted():
             print("interrupted: stopping every process", file=sys.stderr, flush=True)
             return 130, "interrupted"
+        if plan.pending():
+            tels = _latest_telemetry(rec, scenario, asm.ids, swarm)
+            plan.apply(max((m.t for m in tels.values()), default=None), now, launch.named(), _noting(rec))
         for child in launch.due(now):
             launch.restart(child)
             rec.note(child.name, "restarted", f"restart {child.restarts} of {supervision.max_restarts}")
             print(f"{child.name} restarted (pid {child.proc.pid})", file=sys.stderr, flush=True)
+        for child in launch.newly_ready():
+            _noting(rec)(child.name, "ready", child.ready_line or "")
         bad = launch.failed()
         if bad is not None:
             ended = f"{bad.name} exited with status {bad.proc.returncode}"
             rec.note(bad.name, "exited", f"status {bad.proc.returncode}")
-            refusal = _refusal(bad, supervision, clock)
+            refusal = _refusal(bad, supervision, clock, scenario.vehicles.flown)
             if refusal is None:
                 delay = supervision.restart_backoff * 2 ** bad.restarts
                 bad.restart_at = now + delay

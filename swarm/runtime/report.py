@@ -168,6 +168,7 @@ def network_counters(asm: Assembly, stats: dict[int, dict[str, Any]]) -> dict[st
         "messages_rejected": per_agent("messages_rejected", {}),
         "ticks": per_agent("ticks", 0),
         "missed_ticks": per_agent("missed_ticks", 0),
+        "gap_ticks": per_agent("gap_ticks", 0),
         "agents_reporting": sorted(stats),
     }
 

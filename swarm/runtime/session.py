@@ -17,7 +17,7 @@ import zenoh
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 LEASE_MS = 3000
-RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
+RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}  # back within 0.5 s of a router
 COMPACT_RUNTIME = "(app: (worker_threads: 1), acc: (handover: app), net: (handover: app), rx: (handover: app), tx: (handover: app))"
 
 

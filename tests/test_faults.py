@@ -1,0 +1,139 @@
+"""The fault scenarios (deploy/scenarios/faults/), each flown by ``swarm run`` in wall clock on the
+bundled plant: the fault is carried out at its flight time and is in the recording, the swarm stays
+safe, and the formation comes back; against the fault-free flight where the fault is a link's."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm.assembly import assemble
+from swarm.recording import read_recording, run_events
+from swarm.runtime.report import series_from_recording
+from swarm.scenario import load_scenario
+from swarm.sim.simulator import simulate
+from swarm.wire import agent_of_key, decode_stats
+
+from conftest import SCENARIOS, all_gone, finish, run_metrics, start_run, wait_started
+
+FAULTS = SCENARIOS / "faults"
+pytestmark = pytest.mark.timeout(300)
+
+
+def fly(name: str, tmp_path: Path, *extra: str) -> dict:
+    """``swarm run faults/<name>.toml`` in wall clock; its metrics, once every process is gone."""
+    proc = start_run(FAULTS / f"{name}.toml", tmp_path, "--clock", "wallclock", "--quiet", *extra)
+    _, pids = wait_started(proc)
+    code, _, err = finish(proc, 240)
+    assert code == 0, err[-3000:]
+    assert all_gone(pids)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["run"]["completed"], metrics["run"]
+    return metrics
+
+
+def fault_events(run_dir: Path) -> list[list]:
+    return [e for e in run_events(run_dir / "recording.msgpack") if e[1] == "fault"]
+
+
+def off_fault_free_track(run_dir: Path, agents: list[int], until: float = np.inf) -> float:
+    """How far (m) ``agents``' vehicles got from where the fault-free flight (``swarm sim`` of
+    rates/ring_50hz) has them at the same tick, at most over the run up to flight time ``until`` (s)."""
+    asm = assemble(load_scenario(SCENARIOS / "rates" / "ring_50hz.toml"))
+    free = simulate(asm).series
+    run, _ = series_from_recording(asm, run_dir / "recording.msgpack")
+    ticks = min(len(run.t), len(free.t), int(np.searchsorted(free.t, until)))
+    cols = [asm.ids.index(i) for i in agents]
+    gap = np.linalg.norm(run.x[:ticks, cols] - free.x[:ticks, cols], axis=-1)
+    return float(np.nanmax(gap))
+
+
+def counters_of(run_dir: Path, agent: int) -> dict:
+    stats = [decode_stats(payload, agent).counters for _, key, payload in read_recording(run_dir / "recording.msgpack")
+             if agent_of_key(key, "stats") == agent]
+    assert len(stats) >= 1
+    return stats[-1]
+
+
+def test_ring_link_drop_ends_where_the_fault_free_flight_does(tmp_path):
+    m = fly("ring_link_drop", tmp_path)
+    free = run_metrics("rates/ring_50hz")
+    assert m["safe"] and m["min_h"] > 0.0
+    assert abs(m["final_formation_error"] - free["final_formation_error"]) < 0.02  # m
+    assert sum(m["messages_received"]["2"].values()) < sum(m["messages_received"]["1"].values())  # 2-3 was down
+
+
+def test_line_split_keeps_the_halves_apart(tmp_path):
+    m = fly("line_split", tmp_path)
+    assert m["safe"] and m["min_interagent_distance"] > 0.5  # the safety radius (m)
+
+
+def test_an_agent_killed_and_restarted_rejoins_and_its_neighbours_keep_their_track(tmp_path):
+    m = fly("agent_kill", tmp_path)
+    events = fault_events(tmp_path)
+    assert [e[2] for e in events] == ["agent_kill"] and m["run"]["restarts"] == {"agent 3": 1}
+    assert m["safe"] and m["min_h"] > 0.0 and m["min_interagent_distance"] > 0.5
+    assert m["final_formation_error"] < 0.05  # m
+    # while agent 3 is gone its neighbours fly on without it (measured 0.79 m); once it is back, 2 s
+    # behind its own track, they are drawn towards it (measured 1.36 m)
+    assert off_fault_free_track(tmp_path, [1, 2, 4], until=5.0) < 1.0  # m
+    assert off_fault_free_track(tmp_path, [1, 2, 4]) < 2.0
+    plant = json.loads((tmp_path / "plant.json").read_text())
+    assert plant["held_periods"] > 0  # vehicle 3 was held while its agent was gone
+    counters = counters_of(tmp_path, 3)
+    assert counters["resumed_from_tick"] >= 140 and counters["state_file_refused"] == 0  # killed at 3 s = tick 150
+
+
+def test_an_agent_killed_for_good_leaves_its_vehicle_held_and_the_others_reach_their_targets(tmp_path):
+    m = fly("agent_lost", tmp_path)
+    assert [e[2] for e in fault_events(tmp_path)] == ["agent_kill"] and m["run"]["restarts"] == {}
+    assert m["safe"] and m["min_interagent_distance"] > 0.5
+    asm = assemble(load_scenario(FAULTS / "agent_lost.toml"))
+    final = {int(i): np.array(x) for i, x in m["final_positions"].items()}
+    for a, i in enumerate(asm.ids):
+        if i != 3:
+            assert np.linalg.norm(final[i] - asm.targets[a]) < 0.05, i  # m
+    run, _ = series_from_recording(asm, tmp_path / "recording.msgpack")
+    at_kill = run.x[140, asm.ids.index(3)]  # its last states, just before the kill at tick ~150
+    assert np.linalg.norm(final[3] - at_kill) < 1.0  # held where it was (m), not drifted off
+
+
+def test_a_frozen_agent_resumes_and_the_formation_comes_back(tmp_path):
+    m = fly("agent_freeze", tmp_path)
+    events = [e[1:3] for e in run_events(tmp_path / "recording.msgpack")]
+    assert ["fault", "agent_freeze"] in events and ["agent 3", "resumed"] in events
+    assert m["safe"] and m["final_formation_error"] < 0.05 and m["gap_ticks"]["3"] > 100  # 3 s frozen
+
+
+def test_a_killed_gateway_is_restarted_and_the_plant_answers_it(tmp_path):
+    m = fly("gateway_kill", tmp_path)
+    assert m["run"]["restarts"] == {"gateway": 1}
+    assert m["safe"] and m["min_h"] > 0.0 and m["min_interagent_distance"] > 0.5
+    assert m["final_formation_error"] < 0.05
+    assert all(gap > 50 for gap in m["gap_ticks"].values())  # no telemetry while it was gone
+    assert sum(m["missed_ticks"].values()) < 0.01 * sum(m["ticks"].values())  # the gap is not counted as missed
+
+
+@pytest.mark.parametrize("mode", ["peer", "client"])
+def test_a_restarted_router_is_reconnected_to(tmp_path, mode):
+    m = fly("router_restart", tmp_path, "--mode", mode)
+    events = run_events(tmp_path / "recording.msgpack")
+    assert [e[1:3] for e in events if e[1] == "router"] == [["router", "restarted"], ["router", "ready"]]
+    assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05
+    gaps = m["gap_ticks"].values()
+    if mode == "peer":  # direct links between peers: the router is not on the data path
+        assert sum(gaps) == 0
+    else:  # clients: nothing flows until they are back; the router was gone 2 s and took ~0.7 s to start
+        assert all(gap > 50 for gap in gaps)
+        ready = next(e[0] for e in events if e[1:3] == ["router", "ready"])
+        back = min(t for t, key, _ in read_recording(tmp_path / "recording.msgpack")
+                   if t > ready and key.endswith("/telemetry"))
+        assert back - ready < 3.0  # s: generous; docs/faults.md has the measured figure
+
+
+def test_a_silent_vehicle_is_held_and_its_agent_steps_again_when_it_reports(tmp_path):
+    m = fly("vehicle_silent", tmp_path)
+    assert [e[2] for e in fault_events(tmp_path)] == ["vehicle_silent"]
+    assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05
+    assert m["gap_ticks"]["2"] > 100 and m["gap_ticks"]["1"] == 0  # 3 s silent: 150 ticks
