@@ -42,11 +42,16 @@ from swarm.mavlink_udp import (DRAIN_PASSES, POSITION_ONLY_MASK, VELOCITY_ONLY_M
 from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
 from swarm.wire import (FUTURE_TICKS, Rejected, TelemetryMsg, alive_key, alive_of_key, check_tick, command_key,
-                        decode_command, encode_telemetry, telemetry_key)
+                        decode_command, decode_fault, encode_telemetry, live_fault_key, telemetry_key)
 
 HEARTBEAT_PERIOD = 1.0
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # MAVLink setpoints are float32
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
+
+
+def _silence(fault: VehicleSilentSpec) -> tuple[int, float, float]:
+    """(vehicle, start, end) of a ``vehicle_silent`` fault (flight time, s; end inf for good)."""
+    return fault.vehicle, fault.start, math.inf if fault.duration is None else fault.start + fault.duration
 
 
 def newest_reports(reports: list[tuple[int, Any]]) -> tuple[list[tuple[int, Any]], int]:
@@ -98,8 +103,19 @@ class Gateway:
         self.subscribers = [session.declare_subscriber(command_key(swarm, "*"),
                                                        zenoh.handlers.Callback(self._on_command, indirect=False))]
         self.token = session.liveliness().declare_token(alive_key(swarm, "gateway", 0))
-        self.silences = [(f.vehicle, f.start, math.inf if f.duration is None else f.start + f.duration)
-                         for f in s.faults if isinstance(f, VehicleSilentSpec)]
+        self.silences = [_silence(f) for f in s.faults if isinstance(f, VehicleSilentSpec)]
+        if clock == "wallclock":  # a vehicle_silent injected into the running swarm (swarm fault)
+            self.subscribers.append(session.declare_subscriber(live_fault_key(swarm), self._on_live_fault))
+
+    def _on_live_fault(self, sample: zenoh.Sample) -> None:
+        try:
+            fault = decode_fault(bytes(sample.payload))
+        except Rejected as err:
+            self.rejected[err.reason] += 1
+            return
+        if isinstance(fault, VehicleSilentSpec) and fault.vehicle in self.index:
+            self.silences.append(_silence(fault))
+            self.counts["live_faults"] += 1
 
     def _silenced(self, vid: int, t: float) -> bool:
         """Whether a ``vehicle_silent`` fault keeps vehicle ``vid``'s report of flight time t (s) from

@@ -125,8 +125,9 @@ class VehicleLink:
             if self.stream:  # a byte stream: frames run on across reads
                 msgs = self._parse_stream(raw)
             else:
-                msgs, bad = parse_datagram(self.mav, raw)
+                msgs, bad, unknown = parse_datagram(self.mav, raw)
                 self.bad_data += bad
+                self.unknown += unknown
             out.extend(msg for msg in msgs if self._from_target(msg))
         return out
 

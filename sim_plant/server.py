@@ -9,7 +9,9 @@ The paper's vehicles are unstable with zero input (x' = A x + ... with A > 0), s
 plant holds a vehicle in position itself, as an autopilot would (:class:`PositionHold`, its velocity
 flown as u = B^+ v): at a position-only setpoint (type_mask ``POSITION_ONLY_MASK``: the gateway's
 hold when a vehicle's commands stop) and when no setpoint has come for ``SETPOINT_TIMEOUT_PERIODS``
-control periods (the gateway is gone). The next velocity setpoint ends the hold.
+control periods (the gateway is gone). The next velocity setpoint ends the hold. plant.json lists
+when each hold began, of which vehicle and why (``hold_starts``: flight time, id, "gateway" or
+"timeout").
 
 Two clocks:
 
@@ -26,13 +28,16 @@ At the end it writes ``plant.json`` with the true final state and the minima of 
 of the inter-agent distance over every integration step (the truth the run's metrics use), and in
 wall clock whether the plant kept real time (:func:`lateness_summary`): a report sent late leaves
 the agents less of the period, and one sent more than a period late arrives with the next, so every
-agent misses a tick at once.
+agent misses a tick at once. Of the chain latencies and the report lateness it keeps the latest
+``HISTORY`` samples, so that a long run's memory stays bounded.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections import deque
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -48,17 +53,18 @@ HEARTBEAT_PERIOD = 1.0
 LOCKSTEP_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
 RESEND_AFTER = 1.0
+HISTORY = 30_000  # latest samples of chain latency and report lateness kept: a long run's memory is bounded
 SETPOINT_TIMEOUT_PERIODS = 5  # control periods without a setpoint after which a wall-clock vehicle holds
 HOLD_GAIN, HOLD_INTEGRAL_GAIN = 15.0, 20.0  # 1/s, 1/s^2: stiff and stable for the paper's plant (sim_plant.position_hold)
 
 
-def lateness_summary(lateness_s: list[float], period: float) -> dict[str, float | int] | None:
+def lateness_summary(lateness_s: Sequence[float], period: float) -> dict[str, float | int] | None:
     """How late the wall-clock reports went out, or None when there were none (lockstep).
 
     Parameters
     ----------
-    lateness_s : list of float
-        For each period, the time from its scheduled end to the moment its last vehicle's report
+    lateness_s : sequence of float
+        For each period (the latest ``HISTORY``), the time from its scheduled end to the moment its last vehicle's report
         was sent (s): the plant's wake-up delay plus its own integration and sending.
     period : float
         Control period (s).
@@ -67,7 +73,7 @@ def lateness_summary(lateness_s: list[float], period: float) -> dict[str, float 
     -------
     dict
         ``p50``, ``p99`` and ``max`` (ms), ``behind`` (the periods whose reports went out more than
-        one period late) and ``periods`` (all of them).
+        one period late) and ``periods`` (how many it covers).
     """
     if not lateness_s:
         return None
@@ -105,14 +111,15 @@ class VehicleServer:
         self.stop = threading.Event()
         self._last_heartbeat = -HEARTBEAT_PERIOD
         self._sent_at: dict[int, float] = {}
-        self.chain_latency_s: list[float] = []
+        self.chain_latency_s: deque[float] = deque(maxlen=HISTORY)
         self.bad_setpoints = 0  # velocity setpoints with a NaN or infinite component, dropped
         self.holds = {i: PositionHold(HOLD_GAIN, HOLD_INTEGRAL_GAIN) for i in self.ids}
         self.held_periods = 0  # vehicle-periods flown on a position hold
+        self.hold_starts: deque[tuple[float, int, str]] = deque(maxlen=HISTORY)  # (t, vehicle, "gateway" | "timeout")
         self.b = asm.design.b  # v = B u
         self.b_pinv = np.linalg.pinv(self.b)  # u = B^+ v for a hold's velocity v
         self.index = {i: a for a, i in enumerate(self.ids)}
-        self.report_lateness_s: list[float] = []
+        self.report_lateness_s: deque[float] = deque(maxlen=HISTORY)
 
     def _open_endpoint(self, vid: int, port: int) -> MavlinkUdp:
         """Vehicle vid's endpoint, bound to ``port`` on loopback (answers the latest sender it hears)."""
@@ -144,6 +151,8 @@ class VehicleServer:
             if msg.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and msg.type_mask == POSITION_ONLY_MASK:
                 point = np.array([msg.x, msg.y, msg.z][:m], dtype=float)
                 if np.isfinite(point).all():
+                    if not self.holds[vid].holding:
+                        self.hold_starts.append((round(self.t, 3), vid, "gateway"))
                     self.holds[vid].hold(point)
                     got.pop(vid, None)  # the hold came after any velocity setpoint of the period
                 else:
@@ -226,6 +235,8 @@ class VehicleServer:
                     self.u[a] = got[vid][1]
                     last_setpoint[vid] = now
                 elif hold.holding or now - last_setpoint[vid] > SETPOINT_TIMEOUT_PERIODS * self.period:
+                    if not hold.holding:
+                        self.hold_starts.append((round(self.t, 3), vid, "timeout"))
                     self.u[a] = self.b_pinv @ hold.velocity(self.x[a], self.period)
                     self.held_periods += 1
             self._integrate_period()
@@ -243,6 +254,7 @@ class VehicleServer:
             "bad_datagrams": sum(ep.bad_datagrams for ep in self.endpoints.values()),
             "bad_setpoints": self.bad_setpoints,
             "held_periods": self.held_periods,
+            "hold_starts": [list(h) for h in self.hold_starts],
             "chain_latency_ms": [round(v * 1e3, 4) for v in self.chain_latency_s],
             "report_lateness_ms": lateness_summary(self.report_lateness_s, self.period),
         }

@@ -156,6 +156,7 @@ class Assembly:
             buffer=_buffer(s, design),
             pairs=_pairs(s),
             limits=InputLimits(s.limits.speed, s.limits.accel),
+            tracking_bound=s.tracking_bound,
         )
         return AgentController(settings, self.x0[k], theta0)
 

@@ -120,6 +120,14 @@ def _cmd_bench_net(args: argparse.Namespace) -> int:
     return 0 if all("error" not in row for row in fig["scale"].values()) else 1
 
 
+def _cmd_bench_faults(args: argparse.Namespace) -> int:
+    from swarm.bench.faults import bench_faults, format_report
+
+    fig = bench_faults(args.out)
+    print(json.dumps(fig) if args.json else format_report(fig))
+    return 0 if all(row["status"] == 0 for row in fig["rows"]) else 1
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
     from swarm.sim.compare import compare, markdown_table
 
@@ -234,6 +242,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
     p.set_defaults(func=_node("swarm.runtime.monitor"))
 
+    p = sub.add_parser("fault", help="inject a fault into a running wall-clock swarm run (docs/faults.md)")
+    _add_node_args(p, scenario=False)
+    p.add_argument("kind", help="link_drop, link_loss, link_delay, agent_kill, agent_freeze, gateway_kill, "
+                                "router_restart or vehicle_silent")
+    p.add_argument("keys", nargs="*", metavar="KEY=VALUE", help="the fault's keys, as in [[faults]] (no start: it acts now)")
+    p.set_defaults(func=_node("swarm.runtime.fault_command"))
+
     p = sub.add_parser("compare", help="fly scenarios with their own law and with the paper's, print a table")
     p.add_argument("scenarios", type=Path, nargs="+", help="scenario TOML files")
     p.set_defaults(func=_cmd_compare)
@@ -252,6 +267,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--repeat", type=_at_least_one, default=3, metavar="R",
                    help="runs per size; each figure is their median (default 3)")
     b.set_defaults(func=_cmd_bench_net)
+    b = bench.add_parser("faults", help="every fault scenario in wall clock: detection, recovery, safety (docs/faults.md)")
+    b.add_argument("--json", action="store_true", help="print the figures as one JSON line")
+    b.add_argument("--out", type=Path, help="keep the runs here (default: a temporary folder)")
+    b.set_defaults(func=_cmd_bench_faults)
     return parser
 
 

@@ -30,9 +30,9 @@ without them):
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import Field
+from pydantic import Field, TypeAdapter, ValidationError
 
 from swarm.strict_model import StrictModel
 
@@ -114,3 +114,34 @@ def describe(fault: FaultSpec) -> str:
     if isinstance(fault, RouterRestartSpec):
         return f"{kind}, back after {fault.gap:g} s"
     return f"{kind} {fault.vehicle}" + (" for good" if fault.duration is None else f" for {fault.duration:g} s")
+
+
+_ADAPTER: TypeAdapter = TypeAdapter(FaultSpec)
+
+
+class FaultError(ValueError):
+    """A fault that cannot be carried out; the message names the key and the reason."""
+
+
+def parse_fault(doc: Any) -> FaultSpec:
+    """A validated fault from a table (``{"kind": ..., ...}``). Raises FaultError naming every bad key."""
+    try:
+        return _ADAPTER.validate_python(doc)
+    except ValidationError as err:
+        # an error's loc is (kind, key, ...) inside a kind, () for the kind itself
+        raise FaultError("; ".join(f"{'.'.join(map(str, e['loc'][1:])) or 'kind'}: {e['msg']}"
+                                   for e in err.errors())) from None
+
+
+def fault_problems(fault: FaultSpec, edges: set[tuple[int, int]], ids: set[int], key: str = "") -> list[str]:
+    """What makes ``fault`` impossible in a swarm of agents ``ids`` with graph ``edges`` (sorted
+    pairs); each problem starts with ``key`` (the fault's place, ``faults[k].``) and the key."""
+    out = []
+    edge = getattr(fault, "edge", None)
+    if edge is not None and tuple(sorted(edge)) not in edges:
+        out.append(f"{key}edge: {list(edge)} is not an edge of graph.edges")
+    for name in ("agent", "vehicle"):
+        value = getattr(fault, name, None)
+        if value is not None and value not in ids:
+            out.append(f"{key}{name}: {value} is not an agent id (ids {sorted(ids)})")
+    return out

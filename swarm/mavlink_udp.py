@@ -90,8 +90,8 @@ class MavlinkUdp:
             if self._fixed_peer and addr != self.peer:
                 self.strangers += 1
                 continue
-            msgs, bad = parse_datagram(self.parser, data)
-            self.bad_datagrams += bad
+            msgs, bad, unknown = parse_datagram(self.parser, data)
+            self.bad_datagrams += bad + unknown
             if msgs and (self.peer is None or self.follow_sender):  # garbage does not redirect the replies
                 self.peer = addr
             out.extend((arrival, msg) for msg in msgs)
@@ -101,8 +101,11 @@ class MavlinkUdp:
         self.sock.close()
 
 
-def parse_datagram(parser: Any, data: bytes) -> tuple[list[Any], int]:
-    """The valid messages of one datagram and how many bad frames it held (never raises).
+def parse_datagram(parser: Any, data: bytes) -> tuple[list[Any], int, int]:
+    """The valid messages of one datagram, how many bad frames it held and how many frames of a message
+    id the dialect does not know (never raises). Those are not messages: their checksum cannot be
+    checked without the id's CRC extra (the fuzzer made one of a LOCAL_POSITION_NED by changing its
+    id byte); PX4 sends some (its events interface, 410 and 411).
 
     A datagram carries whole frames, so the parser starts afresh on each: a frame cut short by a
     garbage datagram must not swallow the next datagram's bytes.
@@ -112,9 +115,10 @@ def parse_datagram(parser: Any, data: bytes) -> tuple[list[Any], int]:
     try:
         msgs = parser.parse_buffer(data) or []
     except Exception:  # a frame the dialect cannot unpack
-        return [], 1
-    good = [msg for msg in msgs if msg.get_type() != "BAD_DATA"]
-    return good, len(msgs) - len(good)
+        return [], 1, 0
+    good = [msg for msg in msgs if msg.get_type() != "BAD_DATA" and not isinstance(msg, mavlink.MAVLink_unknown)]
+    unknown = sum(isinstance(msg, mavlink.MAVLink_unknown) for msg in msgs)
+    return good, len(msgs) - len(good) - unknown, unknown
 
 
 def _arrival_time(ancillary: list[tuple[int, int, bytes]]) -> float:

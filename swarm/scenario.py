@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
 from swarm.control.regressors import Omega
-from swarm.fault_spec import FaultSpec
+from swarm.fault_spec import FaultSpec, fault_problems
 from swarm.obstacles import build_barriers
 from swarm.overrides import OverrideError, apply_override
 from swarm.strict_model import StrictModel as _Strict
@@ -169,6 +169,7 @@ class NetworkSpec(_Strict):
     drop_probability: float = Field(0.0, ge=0.0, lt=1.0)
     seed: int = 0
     age_limit: float | None = Field(None, gt=0.0)
+    tracking_bound: float | None = Field(None, gt=0.0)  # m; None: tracking_bound()'s default
 
 
 class CircleSpec(_Strict):
@@ -227,6 +228,16 @@ class Scenario(_Strict):
     supervision: SupervisionSpec = SupervisionSpec()
 
     @property
+    def tracking_bound(self) -> float | None:
+        """||x - z|| (m) beyond which an agent says it does not track, and its neighbours leave it out:
+        ``network.tracking_bound``, by default twice the filter's tube (the margin the safety design
+        gives ||x - z||; twice, as copter_4 reaches 1.76 m in a tube of 1 m while the ring's agents
+        reach 0.13 m in 0.2 m), and no bound without a tube."""
+        if self.network.tracking_bound is not None:
+            return self.network.tracking_bound
+        return 2.0 * self.filter.tube if self.filter.tube else None
+
+    @property
     def n(self) -> int:
         """State dimension."""
         return len(self.agents[0].x0)
@@ -258,7 +269,8 @@ class Scenario(_Strict):
 
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
         reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
-        inter-agent barrier (its safety radius still judges the run) and no input limits.  Plant,
+        inter-agent barrier (its safety radius still judges the run), no input limits and no tracking
+        bound.  Plant,
         estimates, gains, obstacles, rates and network stay as they are.
         """
         return self.model_copy(update={
@@ -268,6 +280,7 @@ class Scenario(_Strict):
             "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0}),
             "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
             "limits": LimitsSpec(),
+            "network": self.network.model_copy(update={"tracking_bound": None}),
         })
 
     @model_validator(mode="after")
@@ -377,12 +390,7 @@ def _cross_problems(s: Scenario) -> list[str]:
     edge_set = {tuple(sorted(e)) for e in s.graph.edges}
     ids = {a.id for a in s.agents}
     for k, fault in enumerate(s.faults):
-        edge = getattr(fault, "edge", None)
-        if edge is not None and tuple(sorted(edge)) not in edge_set:
-            out.append(f"faults[{k}].edge: {list(edge)} is not an edge of graph.edges")
-        for key in ("agent", "vehicle"):
-            if getattr(fault, key, None) not in (None, *ids):
-                out.append(f"faults[{k}].{key}: {getattr(fault, key)} is not an agent id (ids {sorted(ids)})")
+        out.extend(fault_problems(fault, edge_set, ids, f"faults[{k}]."))
     if s.plant.model == "copter":
         if m != n or not np.allclose(s.matrix(s.plant.B, n, m), np.eye(n)) or np.any(s.matrix(s.plant.A, n, n)):
             out.append("plant.model: the copter model is a velocity-commanded vehicle: it needs A = 0 and B = I")

@@ -11,6 +11,8 @@ key                                    publisher    payload
 ``swarm/<s>/vehicle/<id>/telemetry``   gateway      :class:`TelemetryMsg` (own state, vehicles in range)
 ``swarm/<s>/vehicle/<id>/status``      gateway      :class:`VehicleStatusMsg` (flight phase, on change and 1 Hz)
 ``swarm/<s>/alive/<role>/<id>``        every node   liveliness token (no payload)
+``swarm/<s>/fault``                    swarm run    queryable: ``swarm fault`` asks it to inject a fault
+``swarm/<s>/fault/live``               swarm run    a fault injected now, for the agents and the gateway
 =====================================  ===========  ==========================================
 
 Every payload is a msgpack array, a record of fixed fields in a fixed order that begins with the
@@ -19,18 +21,20 @@ schema version, the kind and the sender id (checked against the key):
 =============  ==================================================================================
 kind           record
 =============  ==================================================================================
-``state``      ``[4, "state", id, k, t, status, n, vectors]``: x, z, Delta (n each), u (m), theta (m q)
-``cmd``        ``[4, "cmd", id, k, t, vectors]``: u (m)
-``telemetry``  ``[4, "telemetry", id, k, t, ids, vectors]``: x, velocity (n each), then the positions
+``state``      ``[5, "state", id, k, t, status, n, vectors, tracking]``: x, z, Delta (n each), u (m),
+               theta (m q); tracking a bool (false: the neighbours leave this agent out)
+``cmd``        ``[5, "cmd", id, k, t, vectors]``: u (m)
+``telemetry``  ``[5, "telemetry", id, k, t, ids, vectors]``: x, velocity (n each), then the positions
                and the velocities of the K vehicles ``ids`` in reach, each a row-major (K, n) matrix,
                then their margins (K; m, >= 0: how far from that position a reckoned one can be)
-``stats``      ``[4, "stats", id, counters]``
-``status``     ``[4, "status", id, t, phase, detail]``: one of :data:`PHASES`, and why (free text)
+``stats``      ``[5, "stats", id, counters]``
+``status``     ``[5, "status", id, t, phase, detail]``: one of :data:`PHASES`, and why (free text)
+``fault``      ``[5, "fault", 0, table]``: a ``[[faults]]`` table (:mod:`swarm.fault_spec`)
 =============  ==================================================================================
 
 ``k`` is the tick index, ``t`` the time (s), ``vectors`` one msgpack ``bin`` of little-endian
-float64 values (exact, and cheap to encode and check). Schema 4 adds the margins to the telemetry
-of schema 3. A record with one ``bin`` (schema 3 on) because decoding is work that every agent does for every message of every tick: a state decodes in
+float64 values (exact, and cheap to encode and check). Schema 5 adds ``tracking`` to the state of
+schema 4, which added the margins to the telemetry of schema 3. A record with one ``bin`` (schema 3 on) because decoding is work that every agent does for every message of every tick: a state decodes in
 about half the time of schema 2's map with one ``bin`` per vector (and schema 2 had cut the
 telemetry of schema 1, one entry per vehicle in reach). The state carries n so that an observer
 without the scenario (``swarm monitor``) can read x and z. Decoding checks the version, every type,
@@ -48,8 +52,9 @@ import msgpack
 import numpy as np
 
 from swarm.control.sensed import SensedAgents
+from swarm.fault_spec import FaultError, FaultSpec, parse_fault
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 MAX_PAYLOAD = 65536
 MAX_OTHERS = 256
 FUTURE_TICKS = 2  # how far past the receiver's newest reference tick a message's tick may be
@@ -81,6 +86,14 @@ def telemetry_key(swarm: str, vehicle_id: int) -> str:
 
 def status_key(swarm: str, vehicle_id: int) -> str:
     return f"swarm/{swarm}/vehicle/{vehicle_id}/status"
+
+
+def fault_request_key(swarm: str) -> str:
+    return f"swarm/{swarm}/fault"
+
+
+def live_fault_key(swarm: str) -> str:
+    return f"swarm/{swarm}/fault/live"
 
 
 def alive_key(swarm: str, role: str, node_id: int | str) -> str:
@@ -118,8 +131,9 @@ def alive_of_key(key: str, role: str) -> int | None:
 
 @dataclass(slots=True)
 class StateMsg:
-    """Agent i's state at tick k: plant x (n,) as measured, reference z (n,), and for the record
-    the filtered Delta (n,), the command u (m,), theta (m*q,) flattened, and the filter status."""
+    """Agent i's state at tick k: plant x (n,) as measured, reference z (n,), whether it tracks its
+    reference (its neighbours leave it out when not), and for the record the filtered Delta (n,), the
+    command u (m,), theta (m*q,) flattened, and the filter status."""
 
     id: int
     k: int
@@ -130,6 +144,7 @@ class StateMsg:
     u: np.ndarray
     theta: np.ndarray
     status: int
+    tracking: bool = True
 
 
 @dataclass(slots=True)
@@ -191,7 +206,7 @@ def _pack(kind: str, *fields: Any) -> bytes:
 
 
 def encode_state(m: StateMsg) -> bytes:
-    return _pack("state", m.id, m.k, m.t, m.status, m.x.size, _floats(m.x, m.z, m.delta, m.u, m.theta))
+    return _pack("state", m.id, m.k, m.t, m.status, m.x.size, _floats(m.x, m.z, m.delta, m.u, m.theta), m.tracking)
 
 
 def encode_command(m: CommandMsg) -> bytes:
@@ -209,6 +224,10 @@ def encode_stats(m: StatsMsg) -> bytes:
 
 def encode_status(m: VehicleStatusMsg) -> bytes:
     return _pack("status", m.id, m.t, m.phase, m.detail[:MAX_DETAIL])
+
+
+def encode_fault(fault: FaultSpec) -> bytes:
+    return _pack("fault", 0, fault.model_dump(mode="json"))
 
 
 def _record(payload: bytes, kind: str, length: int, sender: int) -> list[Any]:
@@ -276,21 +295,23 @@ def _vectors(raw: Any, size: int) -> np.ndarray:
 
 def decode_state(payload: bytes, sender: int, n: int, m: int, q: int) -> StateMsg:
     """Validate a state message from agent ``sender`` (n states, m inputs, m*q parameters)."""
-    _, _, msg_id, k, t, status, dims, raw = _record(payload, "state", 8, sender)
+    _, _, msg_id, k, t, status, dims, raw, tracking = _record(payload, "state", 9, sender)
     status = _status(status)
     if dims != n or type(dims) is not int:
         raise Rejected("bad_n")
+    if type(tracking) is not bool:
+        raise Rejected("bad_tracking")
     k, t = _tick(k), _time(t)
     flat = _vectors(raw, 3 * n + m + m * q)
     return StateMsg(msg_id, k, t, flat[:n], flat[n:2 * n], flat[2 * n:3 * n], flat[3 * n:3 * n + m], flat[3 * n + m:],
-                    status)
+                    status, tracking)
 
 
 def observe_state(payload: bytes, sender: int) -> tuple[int, float, np.ndarray, np.ndarray, int]:
     """Tick k, time t (s), x (n,), z (n,) and filter status of a state message from agent
     ``sender``, for an observer that does not know the scenario (n comes from the record; the
     vectors after x and z are only checked to be whole finite float64 values)."""
-    _, _, _, k, t, status, dims, raw = _record(payload, "state", 8, sender)
+    _, _, _, k, t, status, dims, raw, _ = _record(payload, "state", 9, sender)
     status = _status(status)
     if type(dims) is not int or dims < 1 or type(raw) is not bytes or len(raw) % 8 or len(raw) < 24 * dims:
         raise Rejected("bad_vectors")
@@ -340,6 +361,15 @@ def decode_status(payload: bytes, sender: int) -> VehicleStatusMsg:
     if type(detail) is not str or len(detail) > MAX_DETAIL:
         raise Rejected("bad_detail")
     return VehicleStatusMsg(msg_id, _time(t), phase, detail)
+
+
+def decode_fault(payload: bytes) -> FaultSpec:
+    """Validate a fault (:func:`swarm.fault_spec.parse_fault`); a bad table is ``bad_fault``."""
+    _, _, _, table = _record(payload, "fault", 4, 0)
+    try:
+        return parse_fault(table)
+    except FaultError:
+        raise Rejected("bad_fault") from None
 
 
 def _is_count(val: Any) -> bool:

@@ -3,17 +3,20 @@ bundled plant: the fault is carried out at its flight time and is in the recordi
 safe, and the formation comes back; against the fault-free flight where the fault is a link's."""
 
 import json
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from swarm.assembly import assemble
+from swarm.bench.faults import fault_end, touched, track_deviation
 from swarm.recording import read_recording, run_events
-from swarm.runtime.report import series_from_recording
+from swarm.runtime.report import load_run_scenario, series_from_recording
 from swarm.scenario import load_scenario
-from swarm.sim.simulator import simulate
-from swarm.wire import agent_of_key, decode_stats
+from swarm.wire import agent_of_key, decode_stats, decode_telemetry, vehicle_of_key
 
 from conftest import SCENARIOS, all_gone, finish, run_metrics, start_run, wait_started
 
@@ -37,16 +40,12 @@ def fault_events(run_dir: Path) -> list[list]:
     return [e for e in run_events(run_dir / "recording.msgpack") if e[1] == "fault"]
 
 
-def off_fault_free_track(run_dir: Path, agents: list[int], until: float = np.inf) -> float:
-    """How far (m) ``agents``' vehicles got from where the fault-free flight (``swarm sim`` of
-    rates/ring_50hz) has them at the same tick, at most over the run up to flight time ``until`` (s)."""
-    asm = assemble(load_scenario(SCENARIOS / "rates" / "ring_50hz.toml"))
-    free = simulate(asm).series
-    run, _ = series_from_recording(asm, run_dir / "recording.msgpack")
-    ticks = min(len(run.t), len(free.t), int(np.searchsorted(free.t, until)))
-    cols = [asm.ids.index(i) for i in agents]
-    gap = np.linalg.norm(run.x[:ticks, cols] - free.x[:ticks, cols], axis=-1)
-    return float(np.nanmax(gap))
+def off_fault_free_track(run_dir: Path, agents: list[int]) -> float:
+    """How far (m) ``agents``' vehicles got from where the fault-free flight has them at the same tick."""
+    scenario = load_run_scenario(run_dir)
+    _, off = track_deviation(scenario, run_dir)
+    cols = [assemble(scenario).ids.index(i) for i in agents]
+    return float(np.nanmax(off[:, cols]))
 
 
 def counters_of(run_dir: Path, agent: int) -> dict:
@@ -54,6 +53,15 @@ def counters_of(run_dir: Path, agent: int) -> dict:
              if agent_of_key(key, "stats") == agent]
     assert len(stats) >= 1
     return stats[-1]
+
+
+def test_a_fault_ends_when_its_process_is_back_or_its_window_is_over_and_touches_its_own():
+    kill, lost, router, drop, split = (load_scenario(FAULTS / f"{name}.toml").faults[0] for name in
+                                       ("agent_kill", "agent_lost", "router_restart", "ring_link_drop", "line_split"))
+    assert (fault_end(kill), fault_end(lost), fault_end(router), fault_end(drop), fault_end(split)) == (5.0, np.inf, 5.0,
+                                                                                                        9.0, np.inf)
+    assert touched(kill, (1, 2, 3, 4)) == {3} and touched(drop, (1, 2, 3, 4)) == {2, 3}
+    assert touched(router, (1, 2, 3, 4)) == {1, 2, 3, 4}
 
 
 def test_ring_link_drop_ends_where_the_fault_free_flight_does(tmp_path):
@@ -75,10 +83,11 @@ def test_an_agent_killed_and_restarted_rejoins_and_its_neighbours_keep_their_tra
     assert [e[2] for e in events] == ["agent_kill"] and m["run"]["restarts"] == {"agent 3": 1}
     assert m["safe"] and m["min_h"] > 0.0 and m["min_interagent_distance"] > 0.5
     assert m["final_formation_error"] < 0.05  # m
-    # while agent 3 is gone its neighbours fly on without it (measured 0.79 m); once it is back, 2 s
-    # behind its own track, they are drawn towards it (measured 1.36 m)
-    assert off_fault_free_track(tmp_path, [1, 2, 4], until=5.0) < 1.0  # m
-    assert off_fault_free_track(tmp_path, [1, 2, 4]) < 2.0
+    # while agent 3 is gone its neighbours fly on without it, and while it catches up (rejoining) they
+    # leave it out rather than being drawn back towards it: measured 0.79 m, at 4.5 s (1.36 m when
+    # they followed it at once)
+    assert off_fault_free_track(tmp_path, [1, 2, 4]) < 1.0  # m
+    assert counters_of(tmp_path, 2)["ignored_neighbours"] > 0
     plant = json.loads((tmp_path / "plant.json").read_text())
     assert plant["held_periods"] > 0  # vehicle 3 was held while its agent was gone
     counters = counters_of(tmp_path, 3)
@@ -104,6 +113,7 @@ def test_a_frozen_agent_resumes_and_the_formation_comes_back(tmp_path):
     events = [e[1:3] for e in run_events(tmp_path / "recording.msgpack")]
     assert ["fault", "agent_freeze"] in events and ["agent 3", "resumed"] in events
     assert m["safe"] and m["final_formation_error"] < 0.05 and m["gap_ticks"]["3"] > 100  # 3 s frozen
+    assert off_fault_free_track(tmp_path, [1, 2, 4]) < 1.0  # m: it rejoins after its gap (measured 0.85 m)
 
 
 def test_a_killed_gateway_is_restarted_and_the_plant_answers_it(tmp_path):
@@ -137,3 +147,46 @@ def test_a_silent_vehicle_is_held_and_its_agent_steps_again_when_it_reports(tmp_
     assert [e[2] for e in fault_events(tmp_path)] == ["vehicle_silent"]
     assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05
     assert m["gap_ticks"]["2"] > 100 and m["gap_ticks"]["1"] == 0  # 3 s silent: 150 ticks
+    assert off_fault_free_track(tmp_path, [1, 3, 4]) < 1.0  # m (measured 0.26 m)
+
+
+def wait_for_flight_time(recording: Path, t: float, timeout: float = 120.0) -> None:
+    """Return once the recording holds telemetry of flight time ``t`` (s) or later."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if recording.exists():
+            for _, key, payload in read_recording(recording):
+                vid = vehicle_of_key(key, "telemetry")
+                if vid is not None and decode_telemetry(payload, vid, 2, {1, 2, 3, 4}).t >= t:
+                    return
+        time.sleep(0.3)
+    pytest.fail(f"no telemetry of t >= {t} s after {timeout} s")
+
+
+def swarm_fault(router: str, *words: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "swarm.cli", "fault", "--connect", router, "--swarm", "rates_ring_50hz",
+                           *words], capture_output=True, text=True, timeout=60)
+
+
+def test_swarm_fault_injects_into_a_running_swarm_and_refuses_what_it_has_not(tmp_path):
+    proc = start_run(SCENARIOS / "rates" / "ring_50hz.toml", tmp_path, "--clock", "wallclock", "--quiet")
+    router, pids = wait_started(proc)
+    wait_for_flight_time(tmp_path / "recording.msgpack", 2.0)
+    kill = swarm_fault(router, "agent_kill", "agent=3", "restart_after=1.0")
+    drop = swarm_fault(router, "link_loss", "edge=[1, 2]", "fraction=1.0", "duration=2.0")
+    stranger = swarm_fault(router, "agent_kill", "agent=9")
+    typo = swarm_fault(router, "link_loss", "edge=[1, 2]", "fractoin=0.5")
+    code, _, err = finish(proc, 200)
+    assert code == 0, err[-3000:]
+    assert all_gone(pids)
+    assert kill.returncode == 0 and "taken: agent_kill 3, restart after 1 s" in kill.stdout, kill.stderr
+    assert drop.returncode == 0 and "taken: link_loss 1-2 100% for 2 s" in drop.stdout, drop.stderr
+    assert stranger.returncode == 1 and "agent: 9 is not an agent id" in stranger.stderr
+    assert typo.returncode == 2 and "fractoin: Extra inputs are not permitted" in typo.stderr
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert [e[2] for e in fault_events(tmp_path)] == ["agent_kill", "link_loss"] and m["run"]["restarts"] == {"agent 3": 1}
+    for i in (1, 2):  # both ends of the link took it in and dropped what it lost
+        counters = counters_of(tmp_path, i)
+        assert counters["live_faults"] == 1 and counters["fault_dropped"] > 50, counters
+    assert counters_of(tmp_path, 4)["live_faults"] == 0
+    assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05

@@ -103,7 +103,7 @@ def vec(*values: float) -> bytes:
 
 def hostile_states(sender: int) -> list[bytes]:
     def record(id=sender, k=0, vectors=vec(*[0.0] * 24)):  # x, z, delta, u (n = m = 2), theta (16)
-        return msgpack.packb([SCHEMA_VERSION, "state", id, k, 0.0, 0, 2, vectors])
+        return msgpack.packb([SCHEMA_VERSION, "state", id, k, 0.0, 0, 2, vectors, True])
 
     variants = [record(vectors="a"), record(vectors=vec(float("nan"), *[0.0] * 23)), record(vectors=vec(*[0.0] * 30000)),
                 record(vectors=[0.0] * 24), record(id=sender + 1), record(k=0), record(k=10**9)]

@@ -11,7 +11,7 @@ from swarm.wire import (SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg
                         check_tick, decode_command, decode_state, decode_stats, decode_telemetry, encode_command,
                         encode_state, encode_stats, encode_telemetry, observe_state)
 
-STATE_FIELDS = ("v", "kind", "id", "k", "t", "status", "n", "vectors")
+STATE_FIELDS = ("v", "kind", "id", "k", "t", "status", "n", "vectors", "tracking")
 
 
 def vec(*values: float) -> bytes:
@@ -40,7 +40,8 @@ def sensed(others: dict[int, tuple[list[float], list[float]]]) -> SensedAgents:
 
 def test_round_trips():
     st = decode_state(state(), 2, 2, 2, 8)
-    assert st.k == 5 and st.t == 0.1 and st.status == 1
+    assert st.k == 5 and st.t == 0.1 and st.status == 1 and st.tracking is True
+    assert decode_state(state(tracking=False), 2, 2, 2, 8).tracking is False
     assert np.array_equal(st.x, [1.0, 1.0]) and np.array_equal(st.z, [0.0, 0.0]) and np.array_equal(st.u, [1.0, 1.0])
     assert np.array_equal(st.theta, np.arange(16.0))
     assert state(vectors=state_vectors()) == state()
@@ -95,6 +96,8 @@ def test_round_trips():
     (state(vectors=state_vectors(theta=tuple(range(15)))), "bad_vectors"),
     (state(status=7), "bad_status"),
     (state(status=False), "bad_status"),
+    (state(tracking=1), "bad_tracking"),
+    (state(tracking=None), "bad_tracking"),
     (state(vectors=vec(*[0.0] * 20000)), "too_large"),
 ])
 def test_state_rejections(payload, reason):

@@ -23,13 +23,17 @@ from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
 from swarm.control.sensed import SensedAgents
 
+REJOIN_SETTLE_STEPS = 10  # steps a rejoining agent tracks unsaturated before its neighbours use it again
+
 
 @dataclass(slots=True)
 class NeighbourData:
-    """What agent i uses of graph neighbour j: plant state x_j and reference state z_j, shape (n,) (m)."""
+    """What agent i uses of graph neighbour j: plant state x_j and reference state z_j, shape (n,) (m),
+    and whether j's own last report said it tracks its reference (:attr:`ControlOutput.tracking`)."""
 
     x: np.ndarray
     z: np.ndarray
+    tracking: bool = True
 
 
 @dataclass(frozen=True)
@@ -106,6 +110,8 @@ class ControllerSettings:
         Safety buffer upsilon.
     pairs : PairSafety or None
     limits : InputLimits
+    tracking_bound : float or None
+        ||x - z|| (m) beyond which the agent reports that it does not track its reference; None: no bound.
     """
 
     agent_id: int
@@ -123,6 +129,7 @@ class ControllerSettings:
     buffer: ScheduleBuffer | EtaBarBuffer
     pairs: PairSafety | None = None
     limits: InputLimits = InputLimits()
+    tracking_bound: float | None = None
 
 
 @dataclass(slots=True)
@@ -141,6 +148,9 @@ class ControlOutput:
         Filter barrier values at z.
     status : FilterStatus or None
         None when the filter had no row to enforce.
+    tracking : bool
+        Whether the agent tracks its reference (see :meth:`AgentController.rejoin`): its neighbours
+        leave it out while it does not.
     """
 
     u: np.ndarray
@@ -148,6 +158,7 @@ class ControlOutput:
     delta: np.ndarray
     h_z: np.ndarray
     status: FilterStatus | None
+    tracking: bool = True
 
 
 class AgentController:
@@ -167,6 +178,10 @@ class AgentController:
         Steps where the backstop clip of the speed limit acted.
     projections : int
         Steps where the parameter projection acted.
+    ignored_neighbours : int
+        Neighbour-steps left out because the neighbour said it was not tracking.
+    rejoining : bool
+        Set by :meth:`rejoin`, cleared once the agent tracks again.
     """
 
     def __init__(self, settings: ControllerSettings, z0: np.ndarray, theta0: np.ndarray):
@@ -184,11 +199,23 @@ class AgentController:
         self._directions_b = self._polytope[0] @ settings.reference.b  # D B, shape (R, m)
         self.clipped_commands = 0
         self.projections = 0
+        self.ignored_neighbours = 0
+        self.rejoining = False
+        self._settled = 0  # consecutive steps a rejoining agent has tracked unsaturated
 
     def start_reference_at(self, x: np.ndarray) -> None:
         """Put the reference state at the plant state x, shape (n,) (m): z(t) = x(t), as z0 = x(t0)
         at the start, for a controller that takes over a flight in progress."""
         self.z = np.array(x, dtype=float)
+
+    def rejoin(self) -> None:
+        """Mark a controller that takes over a flight in progress (a restarted agent): it reports that
+        it does not track - so its neighbours fly on as though its links were dropped, instead of
+        being drawn towards an agent that is behind - until it has been within the tracking bound
+        and below the speed limit for ``REJOIN_SETTLE_STEPS`` steps in a row. (An agent in transit is
+        at its speed limit for a tenth of the paper's flight while it tracks well: saturation alone
+        does not mean not tracking, only in an agent that is catching up.)"""
+        self.rejoining, self._settled = True, 0
 
     def step(self, t: float, x: np.ndarray, neighbours: Mapping[int, NeighbourData],
              sensed: SensedAgents | None = None) -> ControlOutput:
@@ -210,6 +237,10 @@ class AgentController:
         ref = s.reference
         z = self.z
         n = z.size
+        if not all(data.tracking for data in neighbours.values()):
+            tracking = {j: data for j, data in neighbours.items() if data.tracking}
+            self.ignored_neighbours += len(neighbours) - len(tracking)
+            neighbours = tracking
         k = len(neighbours)
         sum_x, sum_z = self._zero, self._zero
         for data in neighbours.values():
@@ -247,7 +278,21 @@ class AgentController:
             self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
             self.projections += projected
         self.z = z_free - ref.step_map @ delta
-        return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status)
+        return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status, tracking=self._tracking(x, z))
+
+    def _tracking(self, x: np.ndarray, z: np.ndarray) -> bool:
+        """Whether this step's ||x - z|| is within the tracking bound and the agent is not rejoining
+        (which ends after ``REJOIN_SETTLE_STEPS`` steps in a row within it and below the speed limit)."""
+        bound = self.settings.tracking_bound
+        gap = x - z
+        within = bound is None or float(gap @ gap) <= bound * bound
+        if self.rejoining:  # saturated: on a face of the speed limit's polytope (the QP's rows) or beyond
+            limit = self.settings.limits.speed
+            directions, scale = self._polytope
+            saturated = limit is not None and float((directions @ self._last_command).max()) >= scale * limit * (1.0 - 1e-6)
+            self._settled = self._settled + 1 if within and not saturated else 0
+            self.rejoining = self._settled < REJOIN_SETTLE_STEPS
+        return within and not self.rejoining
 
     def _rows(self, t: float, x: np.ndarray, z: np.ndarray, drift0: np.ndarray, z_free: np.ndarray, h_z: np.ndarray,
               u0: np.ndarray, theta2: np.ndarray, sensed: SensedAgents | None

@@ -17,7 +17,8 @@ Clocks:
     tick at which the agent took the message in, at most one period after it arrived). Reports
     that arrive while a step is still running are skipped and counted as missed ticks; a jump of more
 than ``TELEMETRY_GAP_S`` is telemetry that did not come at all (a silent vehicle, a gateway
-restarting), counted as ``gap_ticks``. The
+restarting), counted as ``gap_ticks``; after one the agent rejoins, as a restarted one does
+(:meth:`AgentController.rejoin`: its neighbours leave it out until it has caught up). The
     reference model starts at the vehicle's first reported position (z0 = x(t0): a flown vehicle
     hovers near, not at, its x0). An agent whose first report is not the flight's first joins a
     flight in progress (a restart): it has queried its neighbours' latest states. With a state
@@ -36,7 +37,9 @@ Fault injection: the scenario's link faults (``[[faults]]`` of kind ``link_drop`
 ``link_delay``; :mod:`swarm.link_faults`) are applied by the receiving agent - a neighbour's state
 they lose is discarded (counted as ``fault_dropped``), one they delay is used only once its delay
 has passed - exactly as ``swarm sim`` applies them, so a lockstep run with link faults still
-reproduces the simulator. Random loss and extra delay (``[network]``) are the simulator's only.
+reproduces the simulator; in wall clock a link fault injected into the running swarm (``swarm
+fault``, :mod:`swarm.runtime.live_faults`) is added to them from its flight time. Random loss and
+extra delay (``[network]``) are the simulator's only.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ from swarm.control.agent_controller import AgentController, NeighbourData
 from swarm.control.qp_filter import FilterStatus
 from swarm.control.sensed import SensedAgents
 from swarm.fault_spec import LINK_KINDS
-from swarm.link_faults import TIME_EPS
+from swarm.link_faults import TIME_EPS, LinkFaults
 from swarm.runtime.agent_state_file import (AgentState, StateFileError, load_state, save_state, scenario_digest,
                                             state_path)
 from swarm.runtime.heap import freeze_startup_objects
@@ -68,8 +71,8 @@ from swarm.runtime.session import config_from_args, use_compact_runtime
 from swarm.scenario import Scenario, load_scenario
 from swarm.sim.timeseries import STATUS_CODES
 from swarm.wire import (FUTURE_TICKS, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, check_tick,
-                        command_key, decode_state, decode_telemetry, encode_command, encode_state, encode_stats,
-                        encode_telemetry, state_key, stats_key, telemetry_key)
+                        command_key, decode_fault, decode_state, decode_telemetry, encode_command, encode_state,
+                        encode_stats, encode_telemetry, live_fault_key, state_key, stats_key, telemetry_key)
 
 WAIT_TIMEOUT = 30.0
 STARTUP_TIMEOUT = 180.0
@@ -149,6 +152,10 @@ class AgentNode:
             *((self.state_subs[j].handler, self._on_state, j) for j in self.neighbours)]
         self.handles: list[Any] = [*self.state_subs.values(), self.telemetry_sub,
                                    session.declare_queryable(state_key(swarm, agent_id), self._on_query)]
+        if clock == "wallclock":  # faults injected into the running swarm (swarm fault)
+            faults = session.declare_subscriber(live_fault_key(swarm), zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
+            self.inputs.append((faults.handler, self._on_live_fault, 0))
+            self.handles.append(faults)
 
     def warm_up(self, steps: int = WARM_UP_STEPS) -> None:
         """Run a tick's work ``steps`` times on a scratch controller from the scenario's initial
@@ -238,6 +245,15 @@ class AgentNode:
         self.latest_tick = msg.k  # never lower: older ticks are rejected above
         self.counts["telemetry"] += 1
 
+    def _on_live_fault(self, payload: bytes, sender: int) -> None:
+        """A link fault injected now (``start`` in flight time): added to the scheduled ones when it is
+        on one of this agent's edges."""
+        fault = decode_fault(payload)
+        if fault.kind in LINK_KINDS and self.id in fault.edge:  # type: ignore[union-attr]
+            self.links = LinkFaults(self.links.faults + LinkFaults.of([fault]).faults)
+            self.kept_ticks = 2 + math.ceil(self.links.max_delay() / self.period)
+            self.counts["live_faults"] += 1
+
     def _on_query(self, query: zenoh.Query) -> None:
         payload = self.last_state_payload
         if payload is not None:
@@ -257,7 +273,8 @@ class AgentNode:
         out = self.ctrl.step(k * self.period, tel.x, view, sensed)
         status = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
         self.cmd_pub.put(encode_command(CommandMsg(self.id, k, k * self.period, out.u)))  # the vehicle waits for it
-        state = encode_state(StateMsg(self.id, k, k * self.period, tel.x, out.z, out.delta, out.u, theta.reshape(-1), status))
+        state = encode_state(StateMsg(self.id, k, k * self.period, tel.x, out.z, out.delta, out.u, theta.reshape(-1), status,
+                                      out.tracking))
         self.last_state_payload = state
         self.state_pub.put(state)
         self.counts["ticks"] += 1
@@ -292,7 +309,7 @@ class AgentNode:
             if self.age_limit is not None and t - msg.t > self.age_limit + 1e-9:
                 self.counts["stale_links"] += 1
                 continue
-            view[j] = NeighbourData(msg.x, msg.z)
+            view[j] = NeighbourData(msg.x, msg.z, msg.tracking)
         return view
 
     def _await_tick(self, k: int) -> None:
@@ -332,7 +349,7 @@ class AgentNode:
                     continue
                 taken, msg = held
                 if self.age_limit is None or now - taken <= self.age_limit:
-                    view[j] = NeighbourData(msg.x, msg.z)
+                    view[j] = NeighbourData(msg.x, msg.z, msg.tracking)
                 else:
                     self.counts["stale_links"] += 1
         return view
@@ -367,7 +384,10 @@ class AgentNode:
             self._drain()
             k = self.latest_tick
             skipped = max(0, k - done - 1) if done >= 0 else 0
-            self.counts["gap_ticks" if skipped * self.period > TELEMETRY_GAP_S else "missed_ticks"] += skipped
+            cut_off = skipped * self.period > TELEMETRY_GAP_S
+            self.counts["gap_ticks" if cut_off else "missed_ticks"] += skipped
+            if cut_off:  # frozen, or its telemetry stopped: it is behind, as a restarted agent is
+                self.ctrl.rejoin()
             tel = self.telemetry[k]
             if end_at is None:  # z starts at the vehicle (a flown vehicle hovers near x0; a restart joins late)
                 end_at = time.monotonic() + (self.ticks - k) * self.period + END_GRACE
@@ -381,7 +401,11 @@ class AgentNode:
 
     def _start(self, k: int, x: np.ndarray) -> None:
         """The first tick, k, with the vehicle at x: resume from the state file when there is one this
-        agent may resume from (of an earlier tick of this flight), else z = x and theta(0)."""
+        agent may resume from (of an earlier tick of this flight), else z = x and theta(0). An agent
+        that joins a flight in progress (k past ``FUTURE_TICKS``) rejoins: its neighbours leave it out
+        until it has caught up (:meth:`AgentController.rejoin`)."""
+        if k > FUTURE_TICKS:
+            self.ctrl.rejoin()
         if self.state_file is None or not self.state_file.exists():
             self.ctrl.start_reference_at(x)
             return
@@ -405,9 +429,10 @@ class AgentNode:
                 "ticks": self.counts["ticks"], "missed_ticks": self.counts["missed_ticks"],
                 "gap_ticks": self.counts["gap_ticks"],
                 "stale_links": self.counts["stale_links"], "fault_dropped": self.counts["fault_dropped"],
-                "state_file_refused": self.counts["state_file_refused"],
+                "state_file_refused": self.counts["state_file_refused"], "live_faults": self.counts["live_faults"],
                 **({} if self.resumed_from is None else {"resumed_from_tick": self.resumed_from}),
                 "telemetry": self.counts["telemetry"],
+                "ignored_neighbours": c.ignored_neighbours,
                 "qp_solves": c.filter.solves, "qp_infeasible": c.filter.infeasible,
                 "commands_clipped": c.clipped_commands, "parameter_projections": c.projections}
 

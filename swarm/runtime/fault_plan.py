@@ -33,6 +33,11 @@ class FaultPlan:
     def __post_init__(self) -> None:
         self.faults = sorted(self.faults, key=lambda f: f.start)
 
+    def add(self, fault: FaultSpec) -> None:
+        """A fault asked for during the run (``swarm fault``), its ``start`` the flight time it acts at."""
+        upcoming = sorted([*self.faults[self.done:], fault], key=lambda f: f.start)
+        self.faults = [*self.faults[:self.done], *upcoming]
+
     def pending(self) -> bool:
         """Whether a fault or a SIGCONT is still to come."""
         return self.done < len(self.faults) or bool(self.resumes)

@@ -29,10 +29,12 @@ import numpy as np
 import zenoh
 
 from swarm.assembly import assemble
+from swarm.fault_spec import PROCESS_KINDS, describe
 from swarm.recording import COUNTERS_KINDS, RECORDED_KINDS, Recorder, RecordingError
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.children import GRACE_S, Child, Launch
 from swarm.runtime.fault_plan import FaultPlan
+from swarm.runtime.live_faults import LiveFaults
 from swarm.runtime.report import write_counters, write_report
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
@@ -173,6 +175,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         r.ready = 1
         with zenoh.open(session_config("peer", [router])) as session:
             rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS)
+            live = LiveFaults(session, swarm, scenario) if clock == "wallclock" else None
             try:
                 vehicles = _start_vehicles(launch, scenario, common, clock)
                 launch.start("gateway", ["gateway", *common, *zenoh_args, *vehicles, "--clock", clock], must_finish=flown,
@@ -181,15 +184,16 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 for i in asm.ids:
                     launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock,
                                                 *persisted], True)
-                print(f"running {scenario.name}: {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of router {router}, "
-                      f"pids {launch.pids()}",
-                      file=sys.stderr, flush=True)
+                print(f"running {scenario.name} (swarm {swarm}): {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of "
+                      f"router {router}, pids {launch.pids()}", file=sys.stderr, flush=True)
                 status, ended = _watch(launch, rec, scenario, asm, swarm, clock, quiet, lambda: interrupted,
-                                       every_second)
+                                       every_second, live)
             except SitlError as err:
                 print(f"swarm run: {err}", file=sys.stderr, flush=True)
                 status, ended = 2, str(err)
             finally:
+                if live is not None:
+                    live.close()
                 launch.stop_all()
                 time.sleep(0.2)
                 rec.note("run", "completed" if status == 0 else "ended", ended)
@@ -246,9 +250,10 @@ def _noting(rec: Recorder):
 
 
 def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, clock: str, quiet: bool, interrupted,
-           every_second: Callable[[dict[str, int]], None] | None) -> tuple[int, str]:
+           every_second: Callable[[dict[str, int]], None] | None, live: LiveFaults | None) -> tuple[int, str]:
     """Watch the run until it ends: its status (0 completed, 1 failed, 130 interrupted) and why it
-    ended. A dead agent is restarted as ``scenario.supervision`` says (:func:`_refusal`)."""
+    ended. A dead process is restarted as ``scenario.supervision`` says (:func:`_refusal`); the
+    scenario's faults and those ``swarm fault`` asks for (``live``) are carried out at their flight time."""
     last_counts: dict = {}
     last_print = time.monotonic()
     last_change, last_total = time.monotonic(), 0
@@ -260,9 +265,19 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
         if interrupted():
             print("interrupted: stopping every process", file=sys.stderr, flush=True)
             return 130, "interrupted"
-        if plan.pending():
+        asked = live.take() if live is not None else []
+        if plan.pending() or asked:
             tels = _latest_telemetry(rec, scenario, asm.ids, swarm)
-            plan.apply(max((m.t for m in tels.values()), default=None), now, launch.named(), _noting(rec))
+            flight_t = max((m.t for m in tels.values()), default=None)
+            for fault in asked:
+                fault = fault.model_copy(update={"start": flight_t or 0.0})
+                if fault.kind in PROCESS_KINDS:
+                    plan.add(fault)
+                else:  # the agents and the gateway carry it out
+                    assert live is not None
+                    live.publish(fault)
+                    _noting(rec)("fault", fault.kind, f"{describe(fault)} at flight time {fault.start:.2f} s (swarm fault)")
+            plan.apply(flight_t, now, launch.named(), _noting(rec))
         for child in launch.due(now):
             launch.restart(child)
             rec.note(child.name, "restarted", f"restart {child.restarts} of {supervision.max_restarts}")

@@ -104,7 +104,7 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
             series.delta[k, a] = out.delta
             series.status[k, a] = STATUS_CODES[out.status.value if isinstance(out.status, FilterStatus) else None]
         for a, i in enumerate(ids):
-            network.publish(k, t, i, NeighbourData(reported[a], outputs[a].z))
+            network.publish(k, t, i, NeighbourData(reported[a], outputs[a].z, outputs[a].tracking))
         series.t[k], series.x[k], series.u[k], series.h[k] = t, reported, u, h
         x_prev = x.copy()
         state, path = integrate_held(plant, t, state, u, dt, substeps)
