@@ -9,7 +9,10 @@ On a plant x' = A x + Lambda v + d (the paper's plant with B u = v; A, Lambda un
 d a bounded disturbance) the error obeys e'' + (Lambda K_p - A) e' + Lambda K_i e = -d' per axis
 (A, Lambda scalar on each axis): the hold is stable when Lambda K_p > A and K_i > 0, and takes up a
 constant disturbance and the A p that zero velocity cannot (e = 0, I = -(A p + d) / (Lambda K_i)).
-The paper's plant (A = 0.25/s, Lambda = 0.7) under K_p = 15/s, K_i = 20/s^2: roots -1.7 and -8.6.
+The paper's plant (A = 0.25/s, Lambda = 0.7) under K_p = 15/s, K_i = 20/s^2: roots -1.62 and -8.63.
+Flown with the velocity held over each control period T, as the plant flies it, the proportional
+part also needs Lambda K_p T < 2 (here: control rates above 5.3 Hz; the shipped scenarios' are 20 Hz
+and up).
 
 A hold starts from zero integral, so it stops a vehicle in motion at once (the paper's vehicles are
 first order: their velocity is their input): it must not carry on the velocity the vehicle was

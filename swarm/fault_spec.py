@@ -32,44 +32,45 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Field, TypeAdapter, ValidationError
+from pydantic import ConfigDict, Field, StrictInt, TypeAdapter, ValidationError
 
 from swarm.strict_model import StrictModel
 
 
 class _Timed(StrictModel):
+    model_config = ConfigDict(allow_inf_nan=False)  # and, from StrictModel, no unknown keys; frozen
     start: float = Field(ge=0.0)  # flight time (s)
 
 
 class LinkDropSpec(_Timed):
     kind: Literal["link_drop"]
-    edge: tuple[int, int]
+    edge: tuple[StrictInt, StrictInt]
     duration: float | None = Field(None, gt=0.0)
 
 
 class LinkLossSpec(_Timed):
     kind: Literal["link_loss"]
-    edge: tuple[int, int]
+    edge: tuple[StrictInt, StrictInt]
     fraction: float = Field(gt=0.0, le=1.0)
     duration: float | None = Field(None, gt=0.0)
 
 
 class LinkDelaySpec(_Timed):
     kind: Literal["link_delay"]
-    edge: tuple[int, int]
+    edge: tuple[StrictInt, StrictInt]
     delay: float = Field(gt=0.0, le=10.0)  # s, on top of the network's own
     duration: float | None = Field(None, gt=0.0)
 
 
 class AgentKillSpec(_Timed):
     kind: Literal["agent_kill"]
-    agent: int
+    agent: StrictInt
     restart_after: float | None = Field(None, gt=0.0)
 
 
 class AgentFreezeSpec(_Timed):
     kind: Literal["agent_freeze"]
-    agent: int
+    agent: StrictInt
     duration: float = Field(gt=0.0)
 
 
@@ -85,12 +86,10 @@ class RouterRestartSpec(_Timed):
 
 class VehicleSilentSpec(_Timed):
     kind: Literal["vehicle_silent"]
-    vehicle: int
+    vehicle: StrictInt
     duration: float | None = Field(None, gt=0.0)
 
 
-LinkFaultSpec = Union[LinkDropSpec, LinkLossSpec, LinkDelaySpec]
-ProcessFaultSpec = Union[AgentKillSpec, AgentFreezeSpec, GatewayKillSpec, RouterRestartSpec]
 FaultSpec = Annotated[Union[LinkDropSpec, LinkLossSpec, LinkDelaySpec, AgentKillSpec, AgentFreezeSpec, GatewayKillSpec,
                             RouterRestartSpec, VehicleSilentSpec], Field(discriminator="kind")]
 LINK_KINDS = ("link_drop", "link_loss", "link_delay")
@@ -133,10 +132,14 @@ def parse_fault(doc: Any) -> FaultSpec:
                                    for e in err.errors())) from None
 
 
-def fault_problems(fault: FaultSpec, edges: set[tuple[int, int]], ids: set[int], key: str = "") -> list[str]:
+def fault_problems(fault: FaultSpec, edges: set[tuple[int, int]], ids: set[int], flown: bool, key: str = "") -> list[str]:
     """What makes ``fault`` impossible in a swarm of agents ``ids`` with graph ``edges`` (sorted
-    pairs); each problem starts with ``key`` (the fault's place, ``faults[k].``) and the key."""
+    pairs) whose vehicles are ``flown`` through autopilots or not; each problem starts with ``key``
+    (the fault's place, ``faults[k].``) and the key."""
     out = []
+    if isinstance(fault, GatewayKillSpec) and fault.restart_after is not None and flown:
+        out.append(f"{key}restart_after: a gateway that flies vehicles through their autopilots is not started again "
+                   f"(it would fly their take-off again)")
     edge = getattr(fault, "edge", None)
     if edge is not None and tuple(sorted(edge)) not in edges:
         out.append(f"{key}edge: {list(edge)} is not an edge of graph.edges")

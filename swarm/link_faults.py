@@ -65,10 +65,6 @@ class LinkFaults:
                 out.append(LinkFault(frozenset(f.edge), f.start, end, fraction, delay))
         return cls(tuple(out))
 
-    def down(self, a: int, b: int, t: float) -> bool:
-        """Whether every message of edge {a, b} produced at time t (s) is lost."""
-        return any(f.fraction >= 1.0 and f.covers(a, b, t) for f in self.faults)
-
     def lost(self, sender: int, receiver: int, tick: int, t: float) -> bool:
         """Whether the message of ``sender``'s tick ``tick`` (time t, s) to ``receiver`` is lost."""
         if not self.faults:
@@ -86,6 +82,7 @@ class LinkFaults:
         """Whether any fault ever delays edge {a, b}."""
         return any(f.delay and f.edge == frozenset((a, b)) for f in self.faults)
 
-    def max_delay(self) -> float:
-        """An upper bound of the extra delay any message can have (s): every delay summed."""
-        return sum(f.delay for f in self.faults)
+    def kept_ticks(self, period: float) -> int:
+        """How many ticks back a receiver keeps a neighbour's states (period in s): two, and as many
+        as every delay summed can hold one back."""
+        return 2 + math.ceil(sum(f.delay for f in self.faults) / period)

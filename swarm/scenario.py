@@ -390,7 +390,7 @@ def _cross_problems(s: Scenario) -> list[str]:
     edge_set = {tuple(sorted(e)) for e in s.graph.edges}
     ids = {a.id for a in s.agents}
     for k, fault in enumerate(s.faults):
-        out.extend(fault_problems(fault, edge_set, ids, f"faults[{k}]."))
+        out.extend(fault_problems(fault, edge_set, ids, s.vehicles.flown, f"faults[{k}]."))
     if s.plant.model == "copter":
         if m != n or not np.allclose(s.matrix(s.plant.B, n, m), np.eye(n)) or np.any(s.matrix(s.plant.A, n, n)):
             out.append("plant.model: the copter model is a velocity-commanded vehicle: it needs A = 0 and B = I")

@@ -22,9 +22,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # the dialect the l
 from swarm.control.sensed import SensedAgents
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, parse_datagram
 from swarm.scenario import ScenarioError, parse_scenario
+from swarm.fault_spec import LINK_KINDS, PROCESS_KINDS, parse_fault
 from swarm.wire import (MAX_DETAIL, PHASES, SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg,
-                        VehicleStatusMsg, decode_command, decode_state, decode_stats, decode_status, decode_telemetry,
-                        encode_command, encode_state, encode_stats, encode_status, encode_telemetry, observe_state)
+                        VehicleStatusMsg, decode_command, decode_fault, decode_state, decode_stats, decode_status,
+                        decode_telemetry, encode_command, encode_fault, encode_state, encode_stats, encode_status,
+                        encode_telemetry, observe_state)
 
 from conftest import SCENARIOS
 
@@ -32,6 +34,7 @@ EXAMPLES = int(os.environ.get("SWARM_FUZZ_EXAMPLES", "1000"))  # the full campai
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
 CORPUS = Path(__file__).parent / "corpus" / "wire.json"
 SENDER, N, M, Q, KNOWN = 2, 2, 2, 8, {1, 2, 3}
+FAULT_KINDS = (*LINK_KINDS, *PROCESS_KINDS, "vehicle_silent")
 pytestmark = pytest.mark.timeout(600)
 
 
@@ -74,6 +77,15 @@ def check_stats(msg: StatsMsg) -> None:
         assert type(key) is str and (count(v) or (type(v) is dict and all(type(a) is str and count(b) for a, b in v.items())))
 
 
+def check_fault(fault) -> None:
+    table = fault.model_dump()
+    assert table["kind"] in FAULT_KINDS and math.isfinite(table["start"]) and table["start"] >= 0.0
+    for key in ("duration", "restart_after", "gap", "delay", "fraction"):
+        if table.get(key) is not None:
+            assert math.isfinite(table[key]) and table[key] > 0.0, key
+    assert parse_fault(table) == fault  # what was accepted is a valid table again
+
+
 def check_status(msg: VehicleStatusMsg) -> None:
     assert msg.id == SENDER and msg.phase in PHASES and type(msg.detail) is str and len(msg.detail) <= MAX_DETAIL
     assert math.isfinite(msg.t) and msg.t >= 0.0
@@ -86,6 +98,7 @@ VALID = {  # a valid payload of each kind, from agent / vehicle SENDER
         np.array([1, 3]), np.array([[1.0, 2.0], [3.0, 4.0]]), np.zeros((2, N)), np.array([0.0, 0.5])))),
     "stats": encode_stats(StatsMsg(SENDER, {"ticks": 10, "messages_received": {"1": 9}})),
     "status": encode_status(VehicleStatusMsg(SENDER, 1.5, "formation", "")),
+    "fault": encode_fault(parse_fault({"kind": "link_loss", "edge": [1, 2], "fraction": 0.2, "start": 0.0, "duration": 5.0})),
 }
 DECODERS = {  # name: (decode, independent check of what it accepts, the kind of record it reads)
     "state": (lambda p: decode_state(p, SENDER, N, M, Q), check_state, "state"),
@@ -94,13 +107,15 @@ DECODERS = {  # name: (decode, independent check of what it accepts, the kind of
     "telemetry": (lambda p: decode_telemetry(p, SENDER, N, KNOWN), check_telemetry, "telemetry"),
     "stats": (lambda p: decode_stats(p, SENDER), check_stats, "stats"),
     "status": (lambda p: decode_status(p, SENDER), check_status, "status"),
+    "fault": (decode_fault, check_fault, "fault"),
 }
 
 # values a hostile or broken sender could put in any field (msgpack carries integers of 64 bits)
 ints = st.integers(min_value=-2**63, max_value=2**64 - 1)
 scalars = st.one_of(st.none(), st.booleans(), ints, st.floats(),
                     st.text(max_size=8), st.sampled_from([SENDER, 0, 1, 3, SCHEMA_VERSION, -1]),
-                    st.sampled_from(["state", "cmd", "telemetry", "stats", "status"] + list(PHASES)))
+                    st.sampled_from(["state", "cmd", "telemetry", "stats", "status", "fault"] + list(PHASES)
+                                    + list(FAULT_KINDS)))
 vectors = st.lists(st.floats(width=64), max_size=40).map(lambda v: np.array(v, dtype="<f8").tobytes())
 values = st.recursive(st.one_of(scalars, vectors, st.binary(max_size=64)),
                       lambda inner: st.one_of(st.lists(inner, max_size=6),
@@ -118,6 +133,15 @@ def payloads(draw, kind: str) -> bytes:
     if how == "value":
         return msgpack.packb(draw(values), use_bin_type=True)
     record = msgpack.unpackb(VALID[kind], raw=False)
+    if kind == "fault" and draw(st.booleans()):  # inside the table: its keys and their values
+        table = record[3]
+        for _ in range(draw(st.integers(1, 3))):
+            key = draw(st.sampled_from([*table, "agent", "vehicle", "restart_after", "gap", "delay", "x"]))
+            if draw(st.booleans()) or key not in table:
+                table[key] = draw(values)
+            else:
+                del table[key]
+        return msgpack.packb(record, use_bin_type=True)
     for _ in range(draw(st.integers(1, 3))):
         op = draw(st.sampled_from(["replace", "replace", "append", "drop"]))
         if op == "replace":

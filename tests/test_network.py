@@ -100,4 +100,4 @@ def test_link_delay_delivers_later_then_newest_first():
     assert np.allclose(seen[10:15], 0.09)
     assert np.allclose(seen[15:20], np.arange(15, 20) * 0.01 - 0.05)
     assert np.allclose(seen[20:], np.arange(20, 30) * 0.01)  # undelayed ones overtake the last delayed
-    assert delay.delay(2, 1, 0.15) == 0.05 and delay.delay(2, 1, 0.2) == 0.0 and delay.max_delay() == 0.05
+    assert delay.delay(2, 1, 0.15) == 0.05 and delay.delay(2, 1, 0.2) == 0.0 and delay.kept_ticks(0.01) == 7

@@ -67,4 +67,5 @@ def test_a_rejoining_agent_is_not_tracking_until_it_has_caught_up_below_the_spee
         flags.append(c.step(0.02 * (k + 1), target, {}).tracking)
     assert flags == [False] * (REJOIN_SETTLE_STEPS - 1) + [True] and not c.rejoining
     c.start_reference_at(far)  # saturated again once caught up: a plain agent in transit, still tracking
-    assert c.step(1.0, far, {}).tracking
+    out = c.step(1.0, far, {})
+    assert (directions @ c.settings.reference.b @ out.u).max() == pytest.approx(scale * 5.0, rel=1e-6) and out.tracking

@@ -77,7 +77,7 @@ def fault_row(name: str, mode: str, workdir: Path) -> dict[str, Any]:
     """One run of ``faults/<name>.toml`` with sessions in ``mode``; its row of the table."""
     path = FAULTS_DIR / f"{name}.toml"
     scenario = load_scenario(path)
-    fault = scenario.faults[0]
+    fault = scenario.faults[0]  # the one the row is about (a scenario's first); every fault counts as touching
     run_dir = workdir / f"{name}-{mode}"
     status = run_swarm(scenario, path, [], run_dir, "wallclock", quiet=True, session_mode=mode)
     row: dict[str, Any] = {"scenario": f"faults/{name}", "mode": mode, "fault": describe(fault), "status": status}
@@ -91,7 +91,8 @@ def fault_row(name: str, mode: str, workdir: Path) -> dict[str, Any]:
     away = np.where(np.nanmax(off, axis=1) >= ON_TRACK_M)[0]
     last_away = t[away[-1]] if len(away) else -math.inf
     ids = assemble(scenario).ids
-    others = [a for a, i in enumerate(ids) if i not in touched(fault, ids)]
+    hit = set().union(*(touched(f, ids) for f in scenario.faults))
+    others = [a for a, i in enumerate(ids) if i not in hit]
     row.update({
         "detected_s": None if fault.kind.startswith("link_") or not holds else round(holds[0] - fault.start, 3),
         "recovered_s": None if math.isinf(end) or last_away >= t[-1] else round(float(max(0.0, last_away - end)), 3),

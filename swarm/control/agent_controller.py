@@ -228,8 +228,9 @@ class AgentController:
         x : ndarray, shape (n,)
             Own plant state x_i(t) (m).
         neighbours : Mapping[int, NeighbourData]
-            Usable data of the graph neighbours; a neighbour missing here counts as a dropped
-            link for this step (left out of every sum and of Delta*).
+            Usable data of the graph neighbours; a neighbour missing here, or one whose data says it
+            is not tracking, counts as a dropped link for this step (left out of every sum and of
+            Delta*; the latter counted in ``ignored_neighbours``).
         sensed : SensedAgents, optional
             Other agents (any, not only neighbours; never this one) for the inter-agent barrier.
         """

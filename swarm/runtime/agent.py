@@ -45,7 +45,6 @@ extra delay (``[network]``) are the simulator's only.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from collections import Counter
@@ -127,7 +126,7 @@ class AgentNode:
         self.sensing = scenario.interagent is not None and scenario.interagent.enabled
         self.age_limit = scenario.network.age_limit
         self.links = asm.link_faults()
-        self.kept_ticks = 2 + math.ceil(self.links.max_delay() / self.period)  # ticks a delayed state may wait
+        self.kept_ticks = self.links.kept_ticks(self.period)
         self.states: dict[int, dict[int, tuple[float, StateMsg]]] = {j: {} for j in self.neighbours}
         self.newest: dict[int, int] = {j: -1 for j in self.neighbours}  # newest accepted tick of each neighbour
         self.telemetry: dict[int, TelemetryMsg] = {}
@@ -251,7 +250,7 @@ class AgentNode:
         fault = decode_fault(payload)
         if fault.kind in LINK_KINDS and self.id in fault.edge:  # type: ignore[union-attr]
             self.links = LinkFaults(self.links.faults + LinkFaults.of([fault]).faults)
-            self.kept_ticks = 2 + math.ceil(self.links.max_delay() / self.period)
+            self.kept_ticks = self.links.kept_ticks(self.period)
             self.counts["live_faults"] += 1
 
     def _on_query(self, query: zenoh.Query) -> None:

@@ -71,6 +71,7 @@ class Launch:
         child.proc = _spawn(child.argv, child.log, "ab", child.cwd, child.env)
         child.restarts += 1
         child.restart_at = None
+        child.retired = False
 
     def failed(self) -> Child | None:
         """A child that exited non-zero, or a long-lived one that exited at all (not one waiting to be
@@ -103,12 +104,14 @@ class Launch:
         return {c.name: c for c in self.children}
 
     def stop_all(self) -> None:
-        """SIGTERM to the swarm's processes, then - once they are gone - to the ones it ran on."""
+        """SIGTERM (and SIGCONT, for a frozen one) to the swarm's processes, then - once they are gone -
+        to the ones it ran on."""
         for base in (False, True):
             group = [c for c in reversed(self.children) if c.base == base]
             for c in group:
                 if c.proc.poll() is None:
                     c.proc.send_signal(signal.SIGTERM)
+                    c.proc.send_signal(signal.SIGCONT)  # a frozen one (agent_freeze) takes its SIGTERM now
             start = time.monotonic()
             for c in group:
                 try:

@@ -49,7 +49,7 @@ class FaultPlan:
             self.resumes.remove((at, child))
             if child.proc.poll() is None:
                 child.proc.send_signal(signal.SIGCONT)
-            note(child.name, "resumed", "SIGCONT")
+                note(child.name, "resumed", "SIGCONT")
         while flight_t is not None and self.done < len(self.faults) and self.faults[self.done].start <= flight_t:
             fault = self.faults[self.done]
             self.done += 1
@@ -57,16 +57,16 @@ class FaultPlan:
             target = _target(fault, children)
             if target is None:
                 continue
+            if target.proc.poll() is not None:  # gone already (finished, or waiting for a restart): nothing to do
+                note(target.name, "not running", f"{fault.kind} finds it not running")
+                continue
             if isinstance(fault, AgentFreezeSpec):
                 target.proc.send_signal(signal.SIGSTOP)
                 self.resumes.append((now + fault.duration, target))
                 continue
             target.proc.kill()
             gap = fault.gap if isinstance(fault, RouterRestartSpec) else fault.restart_after
-            if gap is None:
-                target.retired = True
-            else:
-                target.restart_at = now + gap
+            target.retired, target.restart_at = gap is None, None if gap is None else now + gap
 
 
 def _target(fault: FaultSpec, children: dict[str, Child]) -> Child | None:

@@ -129,7 +129,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
 
     ``every_second``, if given, is called about once a second with {child name: pid} (benchmarks
     sample CPU and memory with it). ``record=False`` records only the agents' final counters, so
-    that the launcher does not compete with the swarm for CPU; metrics.json then holds the counters.
+    that the launcher does not compete with the swarm for CPU; metrics.json then holds the counters (a
+    scenario with faults needs the recording: they act at the flight time of its telemetry).
     ``session_mode`` is the Zenoh mode of the gateway and the agents: ``peer`` (direct links between
     peers, lowest latency), ``client`` (one link each, through the router: less work per process) or
     ``auto`` (:func:`swarm.runtime.topology.session_mode`). A completed run whose agents missed more
@@ -145,8 +146,10 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         return 2
     session_mode = topology.session_mode(session_mode, len(asm.ids))
     problems = lockstep_problems(scenario) if clock == "lockstep" else []
+    if not record and scenario.faults:
+        problems.append("faults: they act at the flight time of the recorded telemetry, which record=False leaves out")
     if problems:
-        print("swarm run: " + "\n  ".join(["cannot run in lockstep:", *problems]), file=sys.stderr)
+        print("swarm run: " + "\n  ".join([f"cannot run in {clock}:", *problems]), file=sys.stderr)
         return 2
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "logs").mkdir(exist_ok=True)
@@ -175,7 +178,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         r.ready = 1
         with zenoh.open(session_config("peer", [router])) as session:
             rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS)
-            live = LiveFaults(session, swarm, scenario) if clock == "wallclock" else None
+            live = LiveFaults(session, swarm, scenario) if clock == "wallclock" and record else None
             try:
                 vehicles = _start_vehicles(launch, scenario, common, clock)
                 launch.start("gateway", ["gateway", *common, *zenoh_args, *vehicles, "--clock", clock], must_finish=flown,
@@ -218,6 +221,9 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         print(f"swarm run: the run did not complete ({ended}): metrics.json covers it up to there", file=sys.stderr,
               flush=True)
         return status
+    faulted = any(e[1] == "fault" for e in metrics["run"]["events"])
+    if not faulted:  # no fault cut the telemetry off: a gap in it is the host's, as missed ticks are
+        metrics = {**metrics, "missed_ticks": {i: n + metrics["gap_ticks"][i] for i, n in metrics["missed_ticks"].items()}}
     for warning in (overload_warning(metrics, len(asm.ids), 1.0 / scenario.control_period),
                     plant_lag_warning(metrics["plant_report_lateness_ms"], scenario.control_period * 1e3)):
         if warning is not None:

@@ -26,6 +26,7 @@ class LiveFaults:
     def __init__(self, session: zenoh.Session, swarm: str, scenario: Scenario):
         self.edges = {tuple(sorted(e)) for e in scenario.graph.edges}
         self.ids = {a.id for a in scenario.agents}
+        self.flown = scenario.vehicles.flown
         self.requested: queue.Queue[FaultSpec] = queue.Queue()
         self.publisher = session.declare_publisher(live_fault_key(swarm))
         self.queryable = session.declare_queryable(fault_request_key(swarm), self._on_query)
@@ -36,7 +37,7 @@ class LiveFaults:
         except Rejected as err:
             query.reply_err(f"not a fault record ({err.reason})")
             return
-        problems = fault_problems(fault, self.edges, self.ids)
+        problems = fault_problems(fault, self.edges, self.ids, self.flown)
         if problems:
             query.reply_err("; ".join(problems))
             return
