@@ -10,8 +10,8 @@ clients) one ``swarm run`` on the bundled plant, and from its recording and ``pl
   the vehicle heard again) until every vehicle is back within ``ON_TRACK_M`` of where the
   fault-free flight (``swarm sim`` of the scenario without its faults) has it at the same tick, for
   the rest of the run (s; none when it never is: a fault for good);
-- **off track**: how far the vehicles the fault did not touch got from the fault-free flight (m; none
-  for the gateway's and the router's faults, which touch every vehicle);
+- **off track**: how far the vehicles no fault of the scenario touched got from the fault-free flight
+  (m; none where every vehicle is touched, as by the gateway's and the router's faults);
 - min h, min distance between vehicles, final formation error (``metrics.json``).
 
 The machine's speed probe is printed beside them: detection and recovery are wall-clock figures.
@@ -77,10 +77,11 @@ def fault_row(name: str, mode: str, workdir: Path) -> dict[str, Any]:
     """One run of ``faults/<name>.toml`` with sessions in ``mode``; its row of the table."""
     path = FAULTS_DIR / f"{name}.toml"
     scenario = load_scenario(path)
-    fault = scenario.faults[0]  # the one the row is about (a scenario's first); every fault counts as touching
+    fault = scenario.faults[0]  # detection and recovery are of the first; every fault counts as touching
     run_dir = workdir / f"{name}-{mode}"
     status = run_swarm(scenario, path, [], run_dir, "wallclock", quiet=True, session_mode=mode)
-    row: dict[str, Any] = {"scenario": f"faults/{name}", "mode": mode, "fault": describe(fault), "status": status}
+    row: dict[str, Any] = {"scenario": f"faults/{name}", "mode": mode, "status": status,
+                           "fault": ", ".join(describe(f) for f in scenario.faults)}
     if status != 0:
         return row
     metrics = json.loads((run_dir / "metrics.json").read_text())
