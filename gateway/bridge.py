@@ -36,7 +36,7 @@ import zenoh
 
 from swarm.assembly import agents_in_order
 from swarm.control.sensed import SensedAgents
-from swarm.fault_spec import VehicleSilentSpec
+from swarm.fault_spec import VehicleSilentSpec, fault_end
 from swarm.mavlink_udp import (DRAIN_PASSES, POSITION_ONLY_MASK, VELOCITY_ONLY_MASK, EndpointPoller, MavlinkUdp,
                                heartbeat_message, three)
 from swarm.runtime.thread_state import keep_thread_state
@@ -51,7 +51,7 @@ GCS_SYSTEM, GCS_COMPONENT = 255, 190
 
 def _silence(fault: VehicleSilentSpec) -> tuple[int, float, float]:
     """(vehicle, start, end) of a ``vehicle_silent`` fault (flight time, s; end inf for good)."""
-    return fault.vehicle, fault.start, math.inf if fault.duration is None else fault.start + fault.duration
+    return fault.vehicle, fault.start, fault_end(fault)
 
 
 def newest_reports(reports: list[tuple[int, Any]]) -> tuple[list[tuple[int, Any]], int]:

@@ -30,6 +30,7 @@ without them):
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import ConfigDict, Field, StrictInt, TypeAdapter, ValidationError
@@ -148,3 +149,12 @@ def fault_problems(fault: FaultSpec, edges: set[tuple[int, int]], ids: set[int],
         if value is not None and value not in ids:
             out.append(f"{key}{name}: {value} is not an agent id (ids {sorted(ids)})")
     return out
+
+
+def fault_end(fault: FaultSpec) -> float:
+    """The flight time (s) a fault ends at - its window's end, or when its process is back - inf for one for good."""
+    if isinstance(fault, (AgentKillSpec, GatewayKillSpec)):
+        return math.inf if fault.restart_after is None else fault.start + fault.restart_after
+    if isinstance(fault, RouterRestartSpec):
+        return fault.start + fault.gap
+    return math.inf if fault.duration is None else fault.start + fault.duration

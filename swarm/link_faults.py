@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from swarm.fault_spec import LinkDelaySpec, LinkDropSpec, LinkLossSpec
+from swarm.fault_spec import LinkDelaySpec, LinkDropSpec, LinkLossSpec, fault_end
 
 TIME_EPS = 1e-9
 _MASK = (1 << 64) - 1
@@ -59,10 +59,9 @@ class LinkFaults:
         out = []
         for f in specs:
             if isinstance(f, (LinkDropSpec, LinkLossSpec, LinkDelaySpec)):
-                end = math.inf if f.duration is None else f.start + f.duration
                 fraction = 1.0 if isinstance(f, LinkDropSpec) else f.fraction if isinstance(f, LinkLossSpec) else 0.0
                 delay = f.delay if isinstance(f, LinkDelaySpec) else 0.0
-                out.append(LinkFault(frozenset(f.edge), f.start, end, fraction, delay))
+                out.append(LinkFault(frozenset(f.edge), f.start, fault_end(f), fraction, delay))
         return cls(tuple(out))
 
     def lost(self, sender: int, receiver: int, tick: int, t: float) -> bool:

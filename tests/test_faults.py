@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from swarm.assembly import assemble
-from swarm.bench.faults import fault_end, touched, track_deviation
+from swarm.bench.faults import touched, track_deviation
+from swarm.fault_spec import fault_end
 from swarm.recording import read_recording, run_events
 from swarm.runtime.report import load_run_scenario, series_from_recording
 from swarm.scenario import load_scenario

@@ -29,8 +29,7 @@ import numpy as np
 
 from swarm.assembly import assemble
 from swarm.bench.machine import machine_speed
-from swarm.fault_spec import (AgentFreezeSpec, AgentKillSpec, FaultSpec, GatewayKillSpec, RouterRestartSpec,
-                              VehicleSilentSpec, describe)
+from swarm.fault_spec import AgentFreezeSpec, AgentKillSpec, FaultSpec, VehicleSilentSpec, describe, fault_end
 from swarm.runtime.launcher import run_swarm
 from swarm.runtime.report import series_from_recording
 from swarm.scenario import Scenario, load_scenario
@@ -41,16 +40,6 @@ ON_TRACK_M = 0.05
 RUNS = (("ring_link_drop", "peer"), ("lossy_links", "peer"), ("line_split", "peer"), ("agent_kill", "peer"),
         ("agent_lost", "peer"), ("agent_freeze", "peer"), ("gateway_kill", "peer"), ("router_restart", "peer"),
         ("router_restart", "client"), ("vehicle_silent", "peer"))
-
-
-def fault_end(fault: FaultSpec) -> float:
-    """The flight time (s) the fault ends at: inf for one for good."""
-    if isinstance(fault, (AgentKillSpec, GatewayKillSpec)):
-        return math.inf if fault.restart_after is None else fault.start + fault.restart_after
-    if isinstance(fault, RouterRestartSpec):
-        return fault.start + fault.gap
-    duration = fault.duration  # every other kind has one (None: for good)
-    return math.inf if duration is None else fault.start + duration
 
 
 def touched(fault: FaultSpec, ids: tuple[int, ...]) -> set[int]:
