@@ -20,7 +20,8 @@ One MAVLink link per vehicle. For each vehicle i the gateway
   overloaded host - it catches up at once instead of sending every late report in turn (at 64
   agents on two cores, reports had queued in its sockets for 0.2-0.6 s).
 
-Malformed or mis-addressed commands are counted by reason and dropped.
+Malformed or mis-addressed commands are counted by reason and dropped. The counters go out on
+``gateway/stats`` every second and at exit.
 """
 
 from __future__ import annotations
@@ -41,10 +42,12 @@ from swarm.mavlink_udp import (DRAIN_PASSES, POSITION_ONLY_MASK, VELOCITY_ONLY_M
                                heartbeat_message, three)
 from swarm.runtime.thread_state import keep_thread_state
 from swarm.scenario import load_scenario
-from swarm.wire import (FUTURE_TICKS, Rejected, TelemetryMsg, alive_key, alive_of_key, check_tick, command_key,
-                        decode_command, decode_fault, encode_telemetry, live_fault_key, telemetry_key)
+from swarm.wire import (FUTURE_TICKS, Rejected, StatsMsg, TelemetryMsg, alive_key, alive_of_key, check_tick, command_key,
+                        decode_command, decode_fault, encode_stats, encode_telemetry, gateway_stats_key, live_fault_key,
+                        telemetry_key)
 
 HEARTBEAT_PERIOD = 1.0
+STATS_PERIOD = 1.0  # s between the counters the gateway publishes (swarm monitor shows them live)
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # MAVLink setpoints are float32
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
 
@@ -83,6 +86,8 @@ class Gateway:
         self.links = {i: MavlinkUdp(GCS_SYSTEM, GCS_COMPONENT, peer=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
         self.send_locks = {i: threading.Lock() for i in self.ids}
         self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i)) for i in self.ids}
+        self.stats_pub = session.declare_publisher(gateway_stats_key(swarm))
+        self.stats_at = time.monotonic()
         self.index = {i: a for a, i in enumerate(self.ids)}
         self.id_array = np.array(self.ids, dtype=int)
         self.nobody = SensedAgents.nobody(self.n)
@@ -264,12 +269,25 @@ class Gateway:
                 self.rejected["not_finite"] += 1
         return out
 
+    def rejections(self) -> Counter[str]:
+        """Everything rejected so far, by reason: messages, and datagrams from strangers."""
+        strangers = Counter({"stranger_datagram": sum(link.strangers for link in self.links.values())})
+        return +(self.rejected + strangers)
+
+    def publish_stats(self, now: float | None = None) -> None:
+        """Publish the counters if ``STATS_PERIOD`` has passed since the last time (None: now, whatever)."""
+        if now is not None and now - self.stats_at < STATS_PERIOD:
+            return
+        self.stats_at = time.monotonic()
+        self.stats_pub.put(encode_stats(StatsMsg(0, {**self.counts, "messages_rejected": dict(self.rejections())})))
+
     def run(self) -> None:
         last_hb = -HEARTBEAT_PERIOD
         poller = EndpointPoller(self.links)
         try:
             while not self.stop.is_set():
                 now = time.monotonic()
+                self.publish_stats(now)
                 if now - last_hb >= HEARTBEAT_PERIOD:
                     last_hb = now
                     for vid in self.ids:
@@ -286,10 +304,9 @@ class Gateway:
             poller.close()
 
     def close(self) -> None:
+        self.publish_stats()
         for sub in self.subscribers:
             sub.undeclare()
         self.token.undeclare()
         for link in self.links.values():
-            self.rejected["stranger_datagram"] += link.strangers
             link.close()
-        self.rejected += Counter()  # drop the zero counts

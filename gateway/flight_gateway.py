@@ -136,6 +136,7 @@ class FlightGateway(Gateway):
                 self.counts["ticks_skipped"] += behind - k
                 k = behind
             self._publish_tick(k, now)
+            self.publish_stats(now)
             if now - last_status >= STATUS_PERIOD:
                 last_status = now
                 for vid, vehicle in self.vehicles.items():
@@ -186,15 +187,17 @@ class FlightGateway(Gateway):
         for vid in self.ids:
             self._put_status(vid)
 
+    def rejections(self) -> Counter[str]:
+        """Everything rejected so far, by reason: messages, and what the autopilots' links dropped."""
+        links = [v.link for v in self.vehicles.values() if v.link is not None]
+        return super().rejections() + Counter({"bad_data": sum(link.bad_data for link in links),
+                                               "foreign_system": sum(link.foreign for link in links),
+                                               "unknown_message": sum(link.unknown for link in links)})
+
     def close(self) -> None:
-        for vehicle in self.vehicles.values():
-            if vehicle.link is not None:
-                self.counts["boot_text"] += vehicle.link.boot_text
-                self.rejected["bad_data"] += vehicle.link.bad_data
-                self.rejected["foreign_system"] += vehicle.link.foreign
-                self.rejected["unknown_message"] += vehicle.link.unknown
+        self.counts["boot_text"] = sum(v.link.boot_text for v in self.vehicles.values() if v.link is not None)
         self.counts += Counter()
-        self.rejected += Counter()  # drop the zero counts
+        self.publish_stats()
         for sub in self.subscribers:
             sub.undeclare()
         self.token.undeclare()

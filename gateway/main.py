@@ -64,5 +64,5 @@ def main(args: argparse.Namespace) -> int:
             return 1
         finally:
             gw.close()
-            print(f"gateway: {dict(gw.counts)} rejected {dict(gw.rejected)}", file=sys.stderr, flush=True)
+            print(f"gateway: {dict(gw.counts)} rejected {dict(gw.rejections())}", file=sys.stderr, flush=True)
     return 0

@@ -112,6 +112,16 @@ def _at_least_one(text: str) -> int:
     return value
 
 
+def _megabytes(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a size in MB, not {text!r}") from None
+    if not value >= 1.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be at least 1 MB, not {text}")
+    return value
+
+
 def _cmd_bench_net(args: argparse.Namespace) -> int:
     from swarm.bench.net import bench_net, format_report
 
@@ -140,7 +150,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, args.overrides)
     out = args.out or Path("runs") / (scenario.name.replace("/", "_") + "-net")
-    return run_swarm(scenario, args.scenario, args.overrides, out, args.clock, args.quiet, session_mode=args.mode)
+    return run_swarm(scenario, args.scenario, args.overrides, out, args.clock, args.quiet, session_mode=args.mode,
+                     secure=args.secure, recording_cap=int(args.recording_cap * 2**20))
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -148,6 +159,18 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     metrics = write_report(args.run_dir)
     print(json.dumps({k: metrics[k] for k in ("safe", "min_h", "final_formation_error", "min_interagent_distance")}, indent=2))
+    return 0
+
+
+def _cmd_secure(args: argparse.Namespace) -> int:
+    from swarm.assembly import assemble
+    from swarm.runtime.secure import write_secure_files
+
+    scenario = load_scenario(args.scenario, args.overrides)
+    swarm = args.swarm or scenario.name.replace("/", "_")
+    files = write_secure_files(args.out, swarm, assemble(scenario).graph, args.router)
+    print(f"wrote {files.router} (the router's: swarm router --config {files.router} --alarms {swarm}) and one "
+          f"session config per user in {files.folder} (each only for its own process: --config FILE); swarm {swarm}")
     return 0
 
 
@@ -200,6 +223,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Zenoh mode of gateway and agents: peer (direct links, lowest latency), client (one link "
                         "each, through the router: least work per process); auto: peer up to "
                         f"{PEER_MESH_MAX_AGENTS} agents, client beyond")
+    p.add_argument("--recording-cap", type=_megabytes, default=256, metavar="MB",
+                   help="the recording's size limit (default 256 MB): beyond it the oldest quarter goes, the run's "
+                        "events stay")
+    p.add_argument("--secure", action="store_true",
+                   help="authenticate every process (its own password, made for the run) and let each do only what "
+                        "its role needs on the swarm's keys; the router denies the rest and raises an alarm "
+                        "(docs/security.md)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_run)
 
@@ -232,9 +262,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--startup-timeout", type=float, default=170.0, help="wait this long for every agent (s)")
     p.set_defaults(func=_node("gateway.main"))
 
+    p = sub.add_parser("secure", help="credentials and access control of a secured swarm, for a deployment "
+                                       "(docs/security.md)")
+    _add_scenario_args(p)
+    p.add_argument("--router", required=True, metavar="ENDPOINT", help="where the router listens, e.g. tcp/10.0.0.1:7447")
+    p.add_argument("--out", type=Path, required=True, help="folder for the files (fresh passwords each time)")
+    p.add_argument("--swarm", help="swarm name in every key (default: the scenario's name, as swarm run names it)")
+    p.set_defaults(func=_cmd_secure)
+
     p = sub.add_parser("router", help="a Zenoh router (Python); deploy/zenoh/router.json5 also suits zenohd")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT")
     p.add_argument("--config", type=Path, help="JSON5 router config")
+    p.add_argument("--alarms", metavar="SWARM", help="report what access control denies, in the log and on "
+                   "swarm/SWARM/alarm (swarm monitor shows it)")
     p.set_defaults(func=_node("swarm.runtime.router"))
 
     p = sub.add_parser("monitor", help="live view of a running swarm from any host that reaches its router")

@@ -7,12 +7,14 @@ key                                    publisher    payload
 =====================================  ===========  ==========================================
 ``swarm/<s>/agent/<id>/state``         agent        :class:`StateMsg` (x, z, ... of tick k)
 ``swarm/<s>/agent/<id>/cmd``           agent        :class:`CommandMsg` (velocity command)
-``swarm/<s>/agent/<id>/stats``         agent        :class:`StatsMsg` (counters, at exit)
+``swarm/<s>/agent/<id>/stats``         agent        :class:`StatsMsg` (counters, every second and at exit)
+``swarm/<s>/gateway/stats``            gateway      :class:`StatsMsg` of id 0 (counters, every second and at exit)
 ``swarm/<s>/vehicle/<id>/telemetry``   gateway      :class:`TelemetryMsg` (own state, vehicles in range)
 ``swarm/<s>/vehicle/<id>/status``      gateway      :class:`VehicleStatusMsg` (flight phase, on change and 1 Hz)
 ``swarm/<s>/alive/<role>/<id>``        every node   liveliness token (no payload)
 ``swarm/<s>/fault``                    swarm run    queryable: ``swarm fault`` asks it to inject a fault
 ``swarm/<s>/fault/live``               swarm run    a fault injected now, for the agents and the gateway
+``swarm/<s>/alarm``                    router       :class:`DenialMsg`: a client denied by access control
 =====================================  ===========  ==========================================
 
 Every payload is a msgpack array, a record of fixed fields in a fixed order that begins with the
@@ -30,6 +32,8 @@ kind           record
 ``stats``      ``[5, "stats", id, counters]``
 ``status``     ``[5, "status", id, t, phase, detail]``: one of :data:`PHASES`, and why (free text)
 ``fault``      ``[5, "fault", 0, table]``: a ``[[faults]]`` table (:mod:`swarm.fault_spec`)
+``alarm``      ``[5, "alarm", 0, user, action, key, count]``: the router denied ``user`` ``action`` (as
+               Zenoh names it: ``Put (ingress)``, ...) on ``key``, ``count`` times so far
 =============  ==================================================================================
 
 ``k`` is the tick index, ``t`` the time (s), ``vectors`` one msgpack ``bin`` of little-endian
@@ -86,6 +90,14 @@ def telemetry_key(swarm: str, vehicle_id: int) -> str:
 
 def status_key(swarm: str, vehicle_id: int) -> str:
     return f"swarm/{swarm}/vehicle/{vehicle_id}/status"
+
+
+def gateway_stats_key(swarm: str) -> str:
+    return f"swarm/{swarm}/gateway/stats"
+
+
+def alarm_key(swarm: str) -> str:
+    return f"swarm/{swarm}/alarm"
 
 
 def fault_request_key(swarm: str) -> str:
@@ -190,10 +202,21 @@ class VehicleStatusMsg:
 
 @dataclass(slots=True)
 class StatsMsg:
-    """Counters of one agent at the end of a run."""
+    """Counters of one agent (or of the gateway, id 0) so far."""
 
     id: int
     counters: dict[str, Any]
+
+
+@dataclass(slots=True)
+class DenialMsg:
+    """What the router's access control refused a client: ``user`` may not do ``action`` on ``key``
+    (``count`` times so far)."""
+
+    user: str
+    action: str
+    key: str
+    count: int
 
 
 def _floats(*arrays: np.ndarray) -> bytes:
@@ -224,6 +247,10 @@ def encode_stats(m: StatsMsg) -> bytes:
 
 def encode_status(m: VehicleStatusMsg) -> bytes:
     return _pack("status", m.id, m.t, m.phase, m.detail[:MAX_DETAIL])
+
+
+def encode_denial(m: DenialMsg) -> bytes:
+    return _pack("alarm", 0, m.user[:MAX_DETAIL], m.action[:MAX_DETAIL], m.key[:MAX_DETAIL], m.count)
 
 
 def encode_fault(fault: FaultSpec) -> bytes:
@@ -345,7 +372,7 @@ def decode_telemetry(payload: bytes, sender: int, n: int, known: set[int]) -> Te
 
 
 def decode_stats(payload: bytes, sender: int) -> StatsMsg:
-    """Validate an agent's final counters: names to counts (ints >= 0) or to maps of names to counts."""
+    """Validate an agent's (the gateway's: ``sender`` 0) counters: names to counts (ints >= 0) or to maps of names to counts."""
     _, _, msg_id, counters = _record(payload, "stats", 4, sender)
     if type(counters) is not dict or not all(type(key) is str and (_is_count(v) or _is_counts(v))
                                              for key, v in counters.items()):
@@ -361,6 +388,16 @@ def decode_status(payload: bytes, sender: int) -> VehicleStatusMsg:
     if type(detail) is not str or len(detail) > MAX_DETAIL:
         raise Rejected("bad_detail")
     return VehicleStatusMsg(msg_id, _time(t), phase, detail)
+
+
+def decode_denial(payload: bytes) -> DenialMsg:
+    """Validate a router's alarm: three short strings and a count >= 1."""
+    _, _, _, user, action, key, count = _record(payload, "alarm", 7, 0)
+    if not all(type(text) is str and len(text) <= MAX_DETAIL for text in (user, action, key)):
+        raise Rejected("bad_detail")
+    if not _is_count(count) or count == 0:
+        raise Rejected("bad_counters")
+    return DenialMsg(user, action, key, count)
 
 
 def decode_fault(payload: bytes) -> FaultSpec:

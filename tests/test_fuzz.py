@@ -23,10 +23,10 @@ from swarm.control.sensed import SensedAgents
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, parse_datagram
 from swarm.scenario import ScenarioError, parse_scenario
 from swarm.fault_spec import LINK_KINDS, PROCESS_KINDS, parse_fault
-from swarm.wire import (MAX_DETAIL, PHASES, SCHEMA_VERSION, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg,
-                        VehicleStatusMsg, decode_command, decode_fault, decode_state, decode_stats, decode_status,
-                        decode_telemetry, encode_command, encode_fault, encode_state, encode_stats, encode_status,
-                        encode_telemetry, observe_state)
+from swarm.wire import (MAX_DETAIL, PHASES, SCHEMA_VERSION, CommandMsg, DenialMsg, Rejected, StateMsg, StatsMsg,
+                        TelemetryMsg, VehicleStatusMsg, decode_command, decode_denial, decode_fault, decode_state,
+                        decode_stats, decode_status, decode_telemetry, encode_command, encode_denial, encode_fault,
+                        encode_state, encode_stats, encode_status, encode_telemetry, observe_state)
 
 from conftest import SCENARIOS
 
@@ -86,6 +86,11 @@ def check_fault(fault) -> None:
     assert parse_fault(table) == fault  # what was accepted is a valid table again
 
 
+def check_alarm(msg: DenialMsg) -> None:
+    assert all(type(text) is str and len(text) <= MAX_DETAIL for text in (msg.user, msg.action, msg.key))
+    assert type(msg.count) is int and msg.count >= 1
+
+
 def check_status(msg: VehicleStatusMsg) -> None:
     assert msg.id == SENDER and msg.phase in PHASES and type(msg.detail) is str and len(msg.detail) <= MAX_DETAIL
     assert math.isfinite(msg.t) and msg.t >= 0.0
@@ -99,6 +104,7 @@ VALID = {  # a valid payload of each kind, from agent / vehicle SENDER
     "stats": encode_stats(StatsMsg(SENDER, {"ticks": 10, "messages_received": {"1": 9}})),
     "status": encode_status(VehicleStatusMsg(SENDER, 1.5, "formation", "")),
     "fault": encode_fault(parse_fault({"kind": "link_loss", "edge": [1, 2], "fraction": 0.2, "start": 0.0, "duration": 5.0})),
+    "alarm": encode_denial(DenialMsg("agent-1", "Put (ingress)", "swarm/s/agent/3/state", 4)),
 }
 DECODERS = {  # name: (decode, independent check of what it accepts, the kind of record it reads)
     "state": (lambda p: decode_state(p, SENDER, N, M, Q), check_state, "state"),
@@ -108,13 +114,14 @@ DECODERS = {  # name: (decode, independent check of what it accepts, the kind of
     "stats": (lambda p: decode_stats(p, SENDER), check_stats, "stats"),
     "status": (lambda p: decode_status(p, SENDER), check_status, "status"),
     "fault": (decode_fault, check_fault, "fault"),
+    "alarm": (decode_denial, check_alarm, "alarm"),
 }
 
 # values a hostile or broken sender could put in any field (msgpack carries integers of 64 bits)
 ints = st.integers(min_value=-2**63, max_value=2**64 - 1)
 scalars = st.one_of(st.none(), st.booleans(), ints, st.floats(),
                     st.text(max_size=8), st.sampled_from([SENDER, 0, 1, 3, SCHEMA_VERSION, -1]),
-                    st.sampled_from(["state", "cmd", "telemetry", "stats", "status", "fault"] + list(PHASES)
+                    st.sampled_from(["state", "cmd", "telemetry", "stats", "status", "fault", "alarm"] + list(PHASES)
                                     + list(FAULT_KINDS)))
 vectors = st.lists(st.floats(width=64), max_size=40).map(lambda v: np.array(v, dtype="<f8").tobytes())
 values = st.recursive(st.one_of(scalars, vectors, st.binary(max_size=64)),

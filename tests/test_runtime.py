@@ -217,7 +217,9 @@ def test_monitor_shows_a_live_swarm(tmp_path):
         finish(proc, 60)
     assert mon.returncode == 0, mon.stderr
     assert "4 agents" in mon.stdout and "agent   3  tick" in mon.stdout
-    assert "4 agents, rejected {'undecodable': " in mon.stdout, mon.stdout
+    assert "4 agents, unreadable {'undecodable': " in mon.stdout, mon.stdout  # what the monitor itself read
+    for neighbour in (2, 4):  # what agent 3's neighbours rejected, as it happened
+        assert f"ALARM: agent {neighbour} rejected " in mon.stdout and " undecodable" in mon.stdout, mon.stdout
     row = next(line for line in mon.stdout.splitlines() if "agent   3  tick" in line)
     x = row.split("x [")[1].split("]")[0].split()
     assert len(x) == 2 and all(abs(float(v)) < 50.0 for v in x), row  # the position in metres (n = 2)

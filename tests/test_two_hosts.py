@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -45,25 +46,37 @@ def two_hosts():
 
 
 @pytest.mark.timeout(180)
-def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, nodes, tmp_path):
+@pytest.mark.parametrize("secure", [False, True], ids=["open", "secured"])
+def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, nodes, tmp_path, secure):
+    """As deploy/two_host/ runs it; secured, with the files of ``swarm secure`` (every process a client
+    of the router with its own credentials), as docs/security.md deploys it."""
     a, b = two_hosts
     router = f"tcp/{A_ADDR}:7447"
     ports = "14561,14562,14563,14564"
     swarm = ["--swarm", "two_host"]
+    folder = tmp_path / "secure"
+    if secure:
+        made = subprocess.run([sys.executable, "-m", "swarm.cli", "secure", str(SCENARIO), *OVERRIDES, "--router", router,
+                               "--out", str(folder), "--swarm", "two_host"], capture_output=True, text=True, timeout=60)
+        assert made.returncode == 0, made.stderr
+
+    def session(user: str, address: str) -> list[str]:
+        return ["--config", str(folder / f"{user}.json5")] if secure else ["--connect", router, "--listen", f"tcp/{address}:0"]
 
     def start(ns: str, *argv: str) -> subprocess.Popen:
         return nodes(*argv, prefix=("ip", "netns", "exec", ns))
 
-    start(a, "router", "--listen", router)
+    start(a, "router", "--listen", router, *(["--config", str(folder / "router.json5"), "--alarms", "two_host"] if secure else []))
     time.sleep(1.5)
     plant = start(a, "plant", "--scenario", str(SCENARIO), *OVERRIDES, "--ports", ports, "--out", str(tmp_path))
-    start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports,
-          "--connect", router, "--listen", f"tcp/{A_ADDR}:0")
+    start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports, *session("gateway", A_ADDR))
     agents = [start(b, "agent", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--id", str(i),
-                    "--connect", router, "--listen", f"tcp/{B_ADDR}:0") for i in (1, 2, 3, 4)]
+                    *session(f"agent-{i}", B_ADDR)) for i in (1, 2, 3, 4)]
     for p in [plant, *agents]:
         assert p.wait(timeout=150) == 0, "\n".join(f.read_text(errors="replace")[-400:] for f in tmp_path.glob("*.log"))
     truth = json.loads((tmp_path / "plant.json").read_text())
     sim = run_metrics("rates/ring_50hz", overrides=("simulation.duration=2",))
     for i in "1234":
         assert np.allclose(truth["final_x"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
+    if secure:  # nothing any process of the swarm does was denied
+        assert "access control denied" not in next(tmp_path.glob("*router*.log")).read_text(errors="replace")

@@ -74,6 +74,7 @@ from swarm.wire import (FUTURE_TICKS, CommandMsg, Rejected, StateMsg, StatsMsg, 
                         encode_stats, encode_telemetry, live_fault_key, state_key, stats_key, telemetry_key)
 
 WAIT_TIMEOUT = 30.0
+STATS_EVERY_S = 1.0  # flight time between the counters an agent publishes (swarm monitor shows them live)
 STARTUP_TIMEOUT = 180.0
 END_GRACE = 1.0
 CHANNEL_CAPACITY = 256
@@ -140,6 +141,8 @@ class AgentNode:
         self.digest = scenario_digest(scenario)
         self.resumed_from: int | None = None  # the tick of the state a restarted agent resumed from
         self.state_pub = session.declare_publisher(state_key(swarm, agent_id))
+        self.stats_pub = session.declare_publisher(stats_key(swarm, agent_id))
+        self.stats_every = max(1, int(round(STATS_EVERY_S / self.period)))  # ticks between live counters
         self.cmd_pub = session.declare_publisher(command_key(swarm, agent_id))
         self.state_subs = {j: session.declare_subscriber(state_key(swarm, j), zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
                            for j in self.neighbours}
@@ -277,6 +280,8 @@ class AgentNode:
         self.last_state_payload = state
         self.state_pub.put(state)
         self.counts["ticks"] += 1
+        if k % self.stats_every == 0:
+            self.stats_pub.put(encode_stats(StatsMsg(self.id, self.stats())))
 
     def _prune(self, k: int) -> None:
         """Every ``PRUNE_EVERY`` ticks forget old ticks, but keep each neighbour's newest state (a
@@ -436,7 +441,7 @@ class AgentNode:
                 "commands_clipped": c.clipped_commands, "parameter_projections": c.projections}
 
     def close(self) -> None:
-        self.session.put(stats_key(self.swarm, self.id), encode_stats(StatsMsg(self.id, self.stats())))
+        self.stats_pub.put(encode_stats(StatsMsg(self.id, self.stats())))
         for handle in self.handles:
             handle.undeclare()
 

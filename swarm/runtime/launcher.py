@@ -30,12 +30,13 @@ import zenoh
 
 from swarm.assembly import assemble
 from swarm.fault_spec import PROCESS_KINDS, describe
-from swarm.recording import COUNTERS_KINDS, RECORDED_KINDS, Recorder, RecordingError
+from swarm.recording import COUNTERS_KINDS, DEFAULT_CAP_BYTES, RECORDED_KINDS, Recorder, RecordingError
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.children import GRACE_S, Child, Launch
 from swarm.runtime.fault_plan import FaultPlan
 from swarm.runtime.live_faults import LiveFaults
 from swarm.runtime.report import write_counters, write_report
+from swarm.runtime.secure import agent_user, write_secure_files
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
 from swarm.runtime.ports import free_port, free_ports
@@ -43,7 +44,8 @@ from swarm.runtime.session import session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
 from swarm.supervision_spec import SupervisionSpec
-from swarm.wire import Rejected, TelemetryMsg, decode_status, decode_telemetry, status_key, telemetry_key
+from swarm.wire import (Rejected, TelemetryMsg, alarm_key, decode_denial, decode_status, decode_telemetry, status_key,
+                        telemetry_key)
 
 STALL_S = 60.0
 STARTUP_S = 200.0
@@ -121,7 +123,8 @@ def _start_vehicles(launch: Launch, scenario: Scenario, common: list[str], clock
 
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str | None,
               quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
-              record: bool = True, session_mode: str = "auto") -> int:
+              record: bool = True, session_mode: str = "auto", secure: bool = False,
+              recording_cap: int = DEFAULT_CAP_BYTES) -> int:
     """One networked run; returns the exit status (0 = completed, 2 = the scenario cannot run so).
 
     ``clock`` is ``lockstep`` or ``wallclock``; None takes lockstep for the paper's bare plant and
@@ -133,7 +136,10 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     scenario with faults needs the recording: they act at the flight time of its telemetry).
     ``session_mode`` is the Zenoh mode of the gateway and the agents: ``peer`` (direct links between
     peers, lowest latency), ``client`` (one link each, through the router: less work per process) or
-    ``auto`` (:func:`swarm.runtime.topology.session_mode`). A completed run whose agents missed more
+    ``auto`` (:func:`swarm.runtime.topology.session_mode`). ``secure`` authenticates every process
+    with its own password and lets each do only what its role needs (:mod:`swarm.runtime.secure`;
+    clients of the router, which enforces it and raises an alarm for each denial). ``recording_cap``
+    bounds the recording (bytes; :mod:`swarm.recording`: the oldest segments go). A completed run whose agents missed more
     than 1 % of their ticks gets a warning on stderr, quiet or not (:mod:`swarm.runtime.overload`).
     """
     asm = assemble(scenario)
@@ -144,12 +150,15 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
               f"{scenario.vehicles.backend!r}, autopilot {scenario.vehicles.default_autopilot()!r}) fly in real time; "
               f"use --clock wallclock", file=sys.stderr)
         return 2
-    session_mode = topology.session_mode(session_mode, len(asm.ids))
     problems = lockstep_problems(scenario) if clock == "lockstep" else []
+    if secure and session_mode == "peer":
+        problems.append("--secure --mode peer: access control is enforced by the router, which peers bypass; "
+                        "a secured swarm's processes are clients of the router")
+    session_mode = "client" if secure else topology.session_mode(session_mode, len(asm.ids))
     if not record and scenario.faults:
         problems.append("faults: they act at the flight time of the recorded telemetry, which record=False leaves out")
     if problems:
-        print("swarm run: " + "\n  ".join([f"cannot run in {clock}:", *problems]), file=sys.stderr)
+        print("swarm run: " + "\n  ".join([f"cannot run so ({clock}):", *problems]), file=sys.stderr)
         return 2
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "logs").mkdir(exist_ok=True)
@@ -160,7 +169,13 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     swarm = scenario.name.replace("/", "_")
     router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     common = ["--scenario", str(scenario_path), *sum((["--set", o] for o in overrides), [])]
-    zenoh_args = ["--connect", router, "--swarm", swarm, "--mode", session_mode]
+    files = write_secure_files(run_dir / "secure", swarm, asm.graph, router) if secure else None
+
+    def zenoh_args(user: str) -> list[str]:
+        """The session flags of ``user``'s process (its credentials, in a secured swarm)."""
+        own = [] if files is None else ["--config", str(files.of(user))]
+        return ["--connect", router, "--swarm", swarm, "--mode", session_mode, *own]
+
     launch = Launch(run_dir)
     interrupted = False
 
@@ -172,29 +187,36 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     signal.signal(signal.SIGTERM, on_sigint)
     status, ended = 1, "the launcher failed"
     try:
-        r = launch.start("router", ["router", "--listen", router], must_finish=False)
+        guarded = [] if files is None else ["--config", str(files.router), "--alarms", swarm]
+        r = launch.start("router", ["router", "--listen", router, *guarded], must_finish=False)
         r.ready_line = "router listening"
         _wait_for_line(r.log, r.ready_line, r.proc, 20.0)
         r.ready = 1
-        with zenoh.open(session_config("peer", [router])) as session:
-            rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS)
+        own = session_config("peer", [router]) if files is None else \
+            session_config("client", [router], config_file=files.of("launcher"))
+        with zenoh.open(own) as session:
+            rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS,
+                           recording_cap)
             live = LiveFaults(session, swarm, scenario) if clock == "wallclock" and record else None
+            alarms = session.declare_subscriber(alarm_key(swarm), lambda sample: _print_alarm(bytes(sample.payload)))
             try:
                 vehicles = _start_vehicles(launch, scenario, common, clock)
-                launch.start("gateway", ["gateway", *common, *zenoh_args, *vehicles, "--clock", clock], must_finish=flown,
+                launch.start("gateway", ["gateway", *common, *zenoh_args("gateway"), *vehicles, "--clock", clock], must_finish=flown,
                              grace=scenario.vehicles.landing_timeout + GRACE_S if flown else GRACE_S)
                 persisted = ["--state-dir", str(state_dir)] if clock == "wallclock" else []
                 for i in asm.ids:
-                    launch.start(f"agent {i}", ["agent", *common, *zenoh_args, "--id", str(i), "--clock", clock,
+                    launch.start(f"agent {i}", ["agent", *common, *zenoh_args(agent_user(i)), "--id", str(i), "--clock", clock,
                                                 *persisted], True)
-                print(f"running {scenario.name} (swarm {swarm}): {len(asm.ids)} agents, {clock}, Zenoh {session_mode}s of "
-                      f"router {router}, pids {launch.pids()}", file=sys.stderr, flush=True)
+                secured = "" if files is None else f"secured ({files.folder}), "
+                print(f"running {scenario.name} (swarm {swarm}): {len(asm.ids)} agents, {clock}, {secured}Zenoh "
+                      f"{session_mode}s of router {router}, pids {launch.pids()}", file=sys.stderr, flush=True)
                 status, ended = _watch(launch, rec, scenario, asm, swarm, clock, quiet, lambda: interrupted,
                                        every_second, live)
             except SitlError as err:
                 print(f"swarm run: {err}", file=sys.stderr, flush=True)
                 status, ended = 2, str(err)
             finally:
+                alarms.undeclare()
                 if live is not None:
                     live.close()
                 launch.stop_all()
@@ -245,6 +267,16 @@ def _refusal(child: Child, supervision: SupervisionSpec, clock: str, flown: bool
     if child.restarts >= supervision.max_restarts:
         return f"it was restarted {child.restarts} times, supervision.max_restarts"
     return None
+
+
+def _print_alarm(payload: bytes) -> None:
+    """Show one of the router's access-control alarms (the recording has it too)."""
+    try:
+        alarm = decode_denial(payload)
+    except Rejected:
+        return
+    print(f"ALARM: access control denied {alarm.user} {alarm.action} on {alarm.key} ({alarm.count} so far)",
+          file=sys.stderr, flush=True)
 
 
 def _noting(rec: Recorder):

@@ -1,9 +1,12 @@
 """``swarm monitor``: a live table of a running swarm, from any host that reaches its router.
 
-It subscribes to every agent's state and every vehicle's status (a wildcard is fine for an
-observer; agents never use one) and prints, once a second, each agent's tick, time, position,
-reference state and filter status, each flown vehicle's phase (``lost``, ``holding`` and ``failed``
-with their reason), and how many messages it could not read (by reason).
+It subscribes to every agent's state and counters, every vehicle's status, the gateway's counters
+and the router's alarms (a wildcard is fine for an observer; agents never use one) and prints, once
+a second, each agent's tick, time, position, reference state and filter status, each flown vehicle's
+phase (``lost``, ``holding`` and ``failed`` with their reason), and how many messages it could not
+read (by reason). What the swarm turns away raises an ``ALARM`` line as it happens: a message an
+agent or the gateway rejected (a forgery, a replay, a stranger's datagram: a healthy swarm rejects
+nothing), and what the router's access control denied (``swarm run --secure``).
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import argparse
 import signal
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable
 from typing import Any
 
@@ -20,7 +23,8 @@ import numpy as np
 import zenoh
 
 from swarm.runtime.session import config_from_args
-from swarm.wire import Rejected, VehicleStatusMsg, agent_of_key, decode_status, observe_state, vehicle_of_key
+from swarm.wire import (DenialMsg, Rejected, VehicleStatusMsg, agent_of_key, alarm_key, decode_denial, decode_stats,
+                        decode_status, gateway_stats_key, observe_state, vehicle_of_key)
 
 STATUS = {-1: "off", 0: "inactive", 1: "solved", 2: "INFEASIBLE"}
 
@@ -29,9 +33,26 @@ def _vector(v: np.ndarray) -> str:
     return " ".join(f"{value:8.3f}" for value in v)
 
 
+def alarms(rejected: dict[str, dict[str, int]], shown: dict[str, dict[str, int]],
+           denials: list[DenialMsg]) -> list[str]:
+    """``ALARM`` lines for what grew since ``shown`` (updated) in each node's rejections, and for ``denials``."""
+    lines = []
+    for node, counts in sorted(rejected.items()):
+        grown = {reason: n - shown.get(node, {}).get(reason, 0) for reason, n in counts.items()
+                 if n > shown.get(node, {}).get(reason, 0)}
+        if grown:
+            lines.append(f"ALARM: {node} rejected " + ", ".join(f"{n} {reason}" for reason, n in sorted(grown.items())))
+        shown[node] = dict(counts)
+    lines += [f"ALARM: access control denied {d.user} {d.action} on {d.key} ({d.count} so far)" for d in denials]
+    return lines
+
+
 def main(args: argparse.Namespace) -> int:
     latest: dict[int, tuple[int, float, np.ndarray, np.ndarray, int]] = {}
     phases: dict[int, VehicleStatusMsg] = {}
+    node_rejected: dict[str, dict[str, int]] = {}  # "agent i" / "gateway" -> its rejections so far
+    shown: dict[str, dict[str, int]] = {}
+    denials: deque[DenialMsg] = deque()  # the router's alarms not yet shown
     rejected: Counter[str] = Counter()
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -50,15 +71,48 @@ def main(args: argparse.Namespace) -> int:
                 rejected[err.reason] += 1
         return on_sample
 
+    def on_stats(node: Callable[[str], tuple[str, int] | None]):
+        """A callback that keeps the rejections in the counters of the node (name, id) its key names."""
+        def on_sample(sample: zenoh.Sample) -> None:
+            named = node(str(sample.key_expr))
+            if named is None:
+                rejected["bad_key"] += 1
+                return
+            name, sender = named
+            try:
+                counts = decode_stats(bytes(sample.payload), sender).counters.get("messages_rejected", {})
+            except Rejected as err:
+                rejected[err.reason] += 1
+                return
+            node_rejected[name] = counts if isinstance(counts, dict) else {}
+        return on_sample
+
+    def on_alarm(sample: zenoh.Sample) -> None:
+        try:
+            denials.append(decode_denial(bytes(sample.payload)))
+        except Rejected as err:
+            rejected[err.reason] += 1
+
+    def agent_node(key: str) -> tuple[str, int] | None:
+        i = agent_of_key(key, "stats")
+        return None if i is None else (f"agent {i}", i)
+
     end = None if args.seconds is None else time.monotonic() + args.seconds
     with zenoh.open(config_from_args(args)) as session:
         subs = [session.declare_subscriber(f"swarm/{args.swarm}/agent/*/state",
                                            keep(lambda key: agent_of_key(key, "state"), observe_state, latest)),
                 session.declare_subscriber(f"swarm/{args.swarm}/vehicle/*/status",
-                                           keep(lambda key: vehicle_of_key(key, "status"), decode_status, phases))]
+                                           keep(lambda key: vehicle_of_key(key, "status"), decode_status, phases)),
+                session.declare_subscriber(f"swarm/{args.swarm}/agent/*/stats",
+                                           on_stats(agent_node)),
+                session.declare_subscriber(gateway_stats_key(args.swarm), on_stats(lambda key: ("gateway", 0))),
+                session.declare_subscriber(alarm_key(args.swarm), on_alarm)]
         try:
             while not stop.wait(1.0):
-                print(f"{len(latest)} agents" + (f", rejected {dict(rejected)}" if rejected else ""))
+                taken = [denials.popleft() for _ in range(len(denials))]
+                for line in alarms(dict(node_rejected), shown, taken):
+                    print(line, flush=True)
+                print(f"{len(latest)} agents" + (f", unreadable {dict(rejected)}" if rejected else ""))
                 for agent in sorted(latest):
                     k, t, x, z, status = latest[agent]
                     print(f"  agent {agent:>3}  tick {k}  t {t:8.2f} s  x [{_vector(x)}]  z [{_vector(z)}]  "

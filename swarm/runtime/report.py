@@ -22,7 +22,7 @@ from swarm.plots import plot_run
 from swarm.recording import RecordingError, read_recording, run_events
 from swarm.scenario import Scenario
 from swarm.sim.timeseries import TimeSeries
-from swarm.wire import (SCHEMA_VERSION, Rejected, agent_of_key, decode_state, decode_stats, decode_status,
+from swarm.wire import (SCHEMA_VERSION, Rejected, agent_of_key, decode_denial, decode_state, decode_stats, decode_status,
                         vehicle_of_key)
 
 
@@ -140,7 +140,26 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     metrics.update(network_counters(asm, stats))
     metrics["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
     metrics["run"] = run_outcome(run_dir / "recording.msgpack")
+    metrics.update(rejections(run_dir / "recording.msgpack"))
     return metrics, series
+
+
+def rejections(path: Path) -> dict[str, Any]:
+    """What the swarm turned away, from the recording: ``gateway_rejected`` (the gateway's latest
+    counters, by reason) and ``access_denied`` (the router's access-control alarms: the count of each
+    ``"<user> <action> on <key>"``; empty for a swarm that is not secured, or was not attacked)."""
+    gateway: dict[str, int] = {}
+    denied: dict[str, int] = {}
+    for _, key, payload in read_recording(path):
+        try:
+            if key.endswith("/gateway/stats"):
+                gateway = decode_stats(payload, 0).counters.get("messages_rejected", {})
+            elif key.endswith("/alarm"):
+                alarm = decode_denial(payload)
+                denied[f"{alarm.user} {alarm.action} on {alarm.key}"] = alarm.count
+        except Rejected:
+            continue
+    return {"gateway_rejected": gateway, "access_denied": denied}
 
 
 def run_outcome(path: Path) -> dict[str, Any]:
@@ -188,6 +207,7 @@ def write_counters(run_dir: Path) -> dict[str, Any]:
     counters["plant_report_lateness_ms"] = plant_lateness(read_truth(run_dir))
     counters["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
     counters["run"] = run_outcome(run_dir / "recording.msgpack")
+    counters.update(rejections(run_dir / "recording.msgpack"))
     (run_dir / "metrics.json").write_text(json.dumps(counters, indent=2) + "\n")
     return counters
 

@@ -34,32 +34,37 @@ def use_compact_runtime() -> None:
 
 def add_session_args(parser: argparse.ArgumentParser) -> None:
     """--mode --connect --listen --config, as every zenoh-swarm process takes them."""
-    parser.add_argument("--mode", choices=["peer", "client"], default="peer", help="Zenoh session mode")
+    parser.add_argument("--mode", choices=["peer", "client"], default=None,
+                        help="Zenoh session mode (default: the --config file's, else peer)")
     parser.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
-                        help=f"router/peer endpoint to connect to (repeatable; default {DEFAULT_ROUTER})")
+                        help=f"router/peer endpoint to connect to (repeatable; default: the --config file's, else "
+                             f"{DEFAULT_ROUTER})")
     parser.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
                         help="endpoint to listen on (repeatable; default tcp/127.0.0.1:0 for peers)")
     parser.add_argument("--config", type=Path, help="Zenoh JSON5 config file (the flags above override it)")
 
 
-def session_config(mode: str = "peer", connect: list[str] | None = None, listen: list[str] | None = None,
+def session_config(mode: str | None = "peer", connect: list[str] | None = None, listen: list[str] | None = None,
                    config_file: Path | None = None) -> zenoh.Config:
     """A zenoh.Config for one process.
 
     Parameters
     ----------
-    mode : {"peer", "client"}
+    mode : {"peer", "client"}, optional
+        None: the config file's mode, else peer.
     connect : list of str, optional
-        Endpoints to connect to; default the local router.
+        Endpoints to connect to; default the config file's, else the local router.
     listen : list of str, optional
         Endpoints to listen on; default ``tcp/127.0.0.1:0`` for a peer, none for a client.
     config_file : Path, optional
         A JSON5 file loaded first.
     """
     cfg = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
+    mode = mode or json.loads(cfg.get_json("mode")) or "peer"
+    connect = connect or json.loads(cfg.get_json("connect/endpoints")) or [DEFAULT_ROUTER]
     cfg.insert_json5("mode", json.dumps(mode))
     cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("connect/endpoints", json.dumps(connect or [DEFAULT_ROUTER]))
+    cfg.insert_json5("connect/endpoints", json.dumps(connect))
     cfg.insert_json5("connect/retry", json.dumps(RETRY))
     if mode == "peer":
         cfg.insert_json5("listen/endpoints", json.dumps(listen or ["tcp/127.0.0.1:0"]))
