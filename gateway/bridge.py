@@ -9,8 +9,11 @@ One MAVLink link per vehicle. For each vehicle i the gateway
 - turns ``agent/i/cmd`` into a velocity-only SET_POSITION_TARGET_LOCAL_NED stamped with the tick,
   unless the tick is older than the newest command of that vehicle (``stale``: a replay must not
   keep the age limit from acting) or more than ``FUTURE_TICKS`` past its newest report
-  (``future_tick``: nor may a forged tick reach the vehicle with a stamp MAVLink cannot carry), or
-  the velocity is beyond float32, which MAVLink carries (``out_of_range``);
+  (``future_tick``: nor may a forged tick reach the vehicle with a stamp MAVLink cannot carry), or,
+  in wall clock, more than the command age limit behind it (``late``: a command computed from
+  telemetry that old is not what the safety filter vouched for - 100 ms late on every command took
+  a vehicle 0.04 m into an obstacle - so the vehicle is held instead), or the velocity is beyond
+  float32, which MAVLink carries (``out_of_range``);
 - in wall-clock mode enforces a command age limit: a vehicle whose last command is older is held
   where it last reported (a position-only setpoint, flown by the bundled plant's position hold: the
   paper's vehicles drift away under zero velocity);
@@ -82,10 +85,12 @@ class Gateway:
         self.period_ms = int(round(self.period * 1000))
         self.clock = clock
         self.age_limit = command_age_limit
+        self.late_ticks = math.ceil(command_age_limit / self.period - 1e-9)  # ticks a command may lag its vehicle
         self.reach = None if s.interagent is None or not s.interagent.enabled else 2.0 * s.interagent.sensing_radius
         self.links = {i: MavlinkUdp(GCS_SYSTEM, GCS_COMPONENT, peer=("127.0.0.1", p)) for i, p in zip(self.ids, ports)}
         self.send_locks = {i: threading.Lock() for i in self.ids}
-        self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i)) for i in self.ids}
+        self.telemetry_pubs = {i: session.declare_publisher(telemetry_key(swarm, i), reliability=zenoh.Reliability.BEST_EFFORT)
+                               for i in self.ids}  # best effort: over a UDP link where the session has one
         self.stats_pub = session.declare_publisher(gateway_stats_key(swarm))
         self.stats_at = time.monotonic()
         self.index = {i: a for a, i in enumerate(self.ids)}
@@ -109,8 +114,11 @@ class Gateway:
                                                        zenoh.handlers.Callback(self._on_command, indirect=False))]
         self.token = session.liveliness().declare_token(alive_key(swarm, "gateway", 0))
         self.silences = [_silence(f) for f in s.faults if isinstance(f, VehicleSilentSpec)]
-        if clock == "wallclock":  # a vehicle_silent injected into the running swarm (swarm fault)
+        if clock == "wallclock":  # a vehicle_silent injected into the running swarm (swarm fault), before or now
             self.subscribers.append(session.declare_subscriber(live_fault_key(swarm), self._on_live_fault))
+            for reply in session.get(live_fault_key(swarm), timeout=1.0):
+                if reply.ok is not None:
+                    self._on_live_fault(reply.ok)
 
     def _on_live_fault(self, sample: zenoh.Sample) -> None:
         try:
@@ -157,6 +165,8 @@ class Gateway:
                 raise Rejected("out_of_range")
             latest = self.latest.get(vid)  # a command's tick may be FUTURE_TICKS past its vehicle's newest report
             check_tick(cmd.k, self.newest_command[vid], -1 if latest is None else latest.k + FUTURE_TICKS)
+            if self.clock == "wallclock" and latest is not None and latest.k - cmd.k > self.late_ticks:
+                raise Rejected("late")
         except Rejected as err:
             self.rejected[err.reason] += 1
             return

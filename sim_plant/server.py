@@ -185,6 +185,7 @@ class VehicleServer:
             self._heartbeats()
             for _, ep in self.poller.wait(0.05):
                 ep.receive()
+        print("plant: every vehicle has its gateway: flying", flush=True)
 
     def run_lockstep(self) -> None:
         """Report, wait for every setpoint of this tick, integrate; until the duration."""

@@ -130,6 +130,14 @@ def _cmd_bench_net(args: argparse.Namespace) -> int:
     return 0 if all("error" not in row for row in fig["scale"].values()) else 1
 
 
+def _cmd_bench_soak(args: argparse.Namespace) -> int:
+    from swarm.bench.soak import bench_soak, format_report
+
+    fig = bench_soak(args.minutes, args.every, args.recording_cap, args.out)
+    print(json.dumps(fig) if args.json else format_report(fig))
+    return 0 if fig["status"] == 0 else 1
+
+
 def _cmd_bench_faults(args: argparse.Namespace) -> int:
     from swarm.bench.faults import bench_faults, format_report
 
@@ -273,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("router", help="a Zenoh router (Python); deploy/zenoh/router.json5 also suits zenohd")
     p.add_argument("--listen", action="append", default=None, metavar="ENDPOINT")
     p.add_argument("--config", type=Path, help="JSON5 router config")
+    p.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
+                   help="another router of the swarm to connect to (repeatable)")
     p.add_argument("--alarms", metavar="SWARM", help="report what access control denies, in the log and on "
                    "swarm/SWARM/alarm (swarm monitor shows it)")
     p.set_defaults(func=_node("swarm.runtime.router"))
@@ -307,6 +317,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--repeat", type=_at_least_one, default=3, metavar="R",
                    help="runs per size; each figure is their median (default 3)")
     b.set_defaults(func=_cmd_bench_net)
+    b = bench.add_parser("soak", help="a long wall-clock run with a fault every so often: recovery, memory, "
+                                      "recording size (docs/faults.md)")
+    b.add_argument("--minutes", type=float, default=10.0, help="flight time (default 10 min)")
+    b.add_argument("--every", type=float, default=30.0, metavar="S", help="seconds between faults (default 30)")
+    b.add_argument("--recording-cap", type=_megabytes, default=256, metavar="MB", help="the run's recording cap")
+    b.add_argument("--json", action="store_true", help="print the figures as one JSON line")
+    b.add_argument("--out", type=Path, help="keep the run here (default: a temporary folder)")
+    b.set_defaults(func=_cmd_bench_soak)
+
     b = bench.add_parser("faults", help="every fault scenario in wall clock: detection, recovery, safety (docs/faults.md)")
     b.add_argument("--json", action="store_true", help="print the figures as one JSON line")
     b.add_argument("--out", type=Path, help="keep the runs here (default: a temporary folder)")

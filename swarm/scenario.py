@@ -170,6 +170,7 @@ class NetworkSpec(_Strict):
     seed: int = 0
     age_limit: float | None = Field(None, gt=0.0)
     tracking_bound: float | None = Field(None, gt=0.0)  # m; None: tracking_bound()'s default
+    routers: int = Field(1, ge=1, le=2)  # Zenoh routers swarm run starts (2: neither is a single point of failure)
 
 
 class CircleSpec(_Strict):

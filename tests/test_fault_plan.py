@@ -9,6 +9,8 @@ import pytest
 from swarm.fault_spec import parse_fault
 from swarm.runtime.children import Launch
 from swarm.runtime.fault_plan import FaultPlan
+from swarm.runtime.launcher import _refusal
+from swarm.supervision_spec import SupervisionSpec
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -57,7 +59,8 @@ def test_kills_freezes_and_a_fault_on_a_process_that_is_gone(tmp_path):
         assert not plan.pending()
         assert [c.name for c in launch.due(12.0)] == ["agent 1"]
         launch.restart(a1)
-        assert a1.proc.poll() is None and a1.restarts == 1
+        assert a1.proc.poll() is None and a1.restarts == 1 and a1.planned == 1  # a fault's: not of max_restarts
+        assert _refusal(a1, SupervisionSpec(max_restarts=1), "wallclock", False) is None
     finally:
         launch.stop_all()
     assert launch.finished() is False  # sleep was stopped, not finished (agent 2's retired exit is not asked for)

@@ -143,6 +143,21 @@ def test_a_restarted_router_is_reconnected_to(tmp_path, mode):
         assert back - ready < 3.0  # s: generous; docs/faults.md has the measured figure
 
 
+def telemetry_gap(recording: Path, after: float) -> float:
+    """The longest time (s) without any vehicle's telemetry in the recording after time ``after``, until the flight's end."""
+    times = [t for t, key, _ in read_recording(recording) if t > after and key.endswith("/telemetry")]
+    return float(np.diff(times).max())
+
+
+def test_with_two_routers_clients_move_to_the_second_when_the_first_dies(tmp_path):
+    m = fly("router_failover", tmp_path, "--mode", "client")
+    events = run_events(tmp_path / "recording.msgpack")
+    killed = next(e[0] for e in events if e[1:3] == ["fault", "router_restart"])
+    assert [e[1:3] for e in events if e[1].startswith("router")] == [["router", "restarted"], ["router", "ready"]]
+    assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05
+    assert telemetry_gap(tmp_path / "recording.msgpack", killed - 1.0) < 1.0  # s: no single point of failure
+
+
 def test_a_silent_vehicle_is_held_and_its_agent_steps_again_when_it_reports(tmp_path):
     m = fly("vehicle_silent", tmp_path)
     assert [e[2] for e in fault_events(tmp_path)] == ["vehicle_silent"]
@@ -173,21 +188,23 @@ def test_swarm_fault_injects_into_a_running_swarm_and_refuses_what_it_has_not(tm
     proc = start_run(SCENARIOS / "rates" / "ring_50hz.toml", tmp_path, "--clock", "wallclock", "--quiet")
     router, pids = wait_started(proc)
     wait_for_flight_time(tmp_path / "recording.msgpack", 2.0)
-    kill = swarm_fault(router, "agent_kill", "agent=3", "restart_after=1.0")
-    drop = swarm_fault(router, "link_loss", "edge=[1, 2]", "fraction=1.0", "duration=2.0")
+    drop = swarm_fault(router, "link_loss", "edge=[2, 3]", "fraction=1.0", "duration=6.0")
+    kill = swarm_fault(router, "agent_kill", "agent=3", "restart_after=1.0")  # it comes back while 2-3 is down
     stranger = swarm_fault(router, "agent_kill", "agent=9")
     typo = swarm_fault(router, "link_loss", "edge=[1, 2]", "fractoin=0.5")
     code, _, err = finish(proc, 200)
     assert code == 0, err[-3000:]
     assert all_gone(pids)
     assert kill.returncode == 0 and "taken: agent_kill 3, restart after 1 s" in kill.stdout, kill.stderr
-    assert drop.returncode == 0 and "taken: link_loss 1-2 100% for 2 s" in drop.stdout, drop.stderr
+    assert drop.returncode == 0 and "taken: link_loss 2-3 100% for 6 s" in drop.stdout, drop.stderr
     assert stranger.returncode == 1 and "agent: 9 is not an agent id" in stranger.stderr
     assert typo.returncode == 2 and "fractoin: Extra inputs are not permitted" in typo.stderr
     m = json.loads((tmp_path / "metrics.json").read_text())
-    assert [e[2] for e in fault_events(tmp_path)] == ["agent_kill", "link_loss"] and m["run"]["restarts"] == {"agent 3": 1}
-    for i in (1, 2):  # both ends of the link took it in and dropped what it lost
+    assert sorted(e[2] for e in fault_events(tmp_path)) == ["agent_kill", "link_loss"]
+    assert m["run"]["restarts"] == {"agent 3": 1}
+    for i in (2, 3):  # both ends of the link took it in and dropped what it lost - agent 3 after its restart too
         counters = counters_of(tmp_path, i)
         assert counters["live_faults"] == 1 and counters["fault_dropped"] > 50, counters
-    assert counters_of(tmp_path, 4)["live_faults"] == 0
+    assert "resumed_from_tick" in counters_of(tmp_path, 3)  # those are the restarted agent's counters
+    assert counters_of(tmp_path, 1)["live_faults"] == 0 and counters_of(tmp_path, 4)["live_faults"] == 0
     assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05

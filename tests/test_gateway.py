@@ -109,19 +109,25 @@ def _setpoints_of(vehicle: MavlinkUdp, seconds: float) -> list[tuple[int, str, t
     return out
 
 
+def _running_gateway(stack: contextlib.ExitStack, age_limit: float) -> tuple[Gateway, zenoh.Session, dict[int, MavlinkUdp]]:
+    """A wall-clock gateway of the ring at 50 Hz running on its thread, with one vehicle socket per
+    vehicle and its Zenoh session; all stopped and closed with ``stack``."""
+    ids = [a.id for a in load_scenario(RING_50HZ).agents]
+    vehicles = {i: stack.enter_context(contextlib.closing(MavlinkUdp(i, 1, bind=("127.0.0.1", 0)))) for i in ids}
+    session = stack.enter_context(lone_session())
+    gw = Gateway(session, "gw", RING_50HZ, [], [vehicles[i].port for i in ids], "wallclock", age_limit)
+    stack.callback(gw.close)
+    runner = threading.Thread(target=gw.run, daemon=True)
+    runner.start()
+    stack.callback(runner.join, 10.0)
+    stack.callback(gw.stop.set)
+    return gw, session, vehicles
+
+
 @pytest.mark.timeout(60)
 def test_a_vehicle_whose_command_is_older_than_the_age_limit_is_held_where_it_reported():
-    scenario = load_scenario(RING_50HZ)
-    ids = [a.id for a in scenario.agents]
     with contextlib.ExitStack() as stack:
-        vehicles = {i: stack.enter_context(contextlib.closing(MavlinkUdp(i, 1, bind=("127.0.0.1", 0)))) for i in ids}
-        session = stack.enter_context(lone_session())
-        gw = Gateway(session, "gw", RING_50HZ, [], [vehicles[i].port for i in ids], "wallclock", 0.2)
-        stack.callback(gw.close)
-        runner = threading.Thread(target=gw.run, daemon=True)
-        runner.start()
-        stack.callback(runner.join, 10.0)
-        stack.callback(gw.stop.set)
+        gw, session, vehicles = _running_gateway(stack, 0.2)
         first = vehicles[1]
         assert _setpoints_of(first, 1.0) == []  # no report yet: nowhere to hold it (the plant holds it itself)
         first.peer = ("127.0.0.1", gw.links[1].port)
@@ -133,3 +139,17 @@ def test_a_vehicle_whose_command_is_older_than_the_age_limit_is_held_where_it_re
             (60, "velocity", (1.0, 0.5)),  # the command
             (60, "hold", (3.0, 0.0))]  # 0.2 s after it
         assert gw.counts["held_stale_command"] == 2 and gw.counts["commands"] == 1
+
+
+@pytest.mark.timeout(60)
+def test_a_command_that_lags_its_vehicle_by_more_than_the_age_limit_is_late_and_not_flown():
+    with contextlib.ExitStack() as stack:
+        gw, session, vehicles = _running_gateway(stack, 0.06)  # 3 ticks at 50 Hz
+        first = vehicles[1]
+        first.peer = ("127.0.0.1", gw.links[1].port)
+        first.send(first.mav.local_position_ned_encode(10 * 20, *three([3.0, 0.0]), *three([0.0, 0.0])))
+        time.sleep(0.3)  # the gateway has the report of tick 10
+        for k in (6, 7):  # 4 ticks behind it: computed from telemetry 80 ms old; 3 behind: within the limit
+            session.put(command_key("gw", 1), encode_command(CommandMsg(1, k, k * 0.02, np.array([1.0, 0.5]))))
+        flown = [s for s in _setpoints_of(first, 0.5) if s[1] == "velocity"]
+        assert flown == [(140, "velocity", (1.0, 0.5))] and gw.rejected["late"] == 1

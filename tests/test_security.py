@@ -43,7 +43,7 @@ def test_each_user_may_publish_only_its_own_keys_and_read_only_its_neighbours():
     assert granted("agent-1", "put", "ingress") == {"swarm/s/agent/1/state", "swarm/s/agent/1/cmd", "swarm/s/agent/1/stats"}
     assert granted("agent-1", "declare_subscriber", "ingress") == granted("agent-1", "put", "egress") == {
         "swarm/s/agent/2/state", "swarm/s/agent/4/state", "swarm/s/vehicle/1/telemetry", "swarm/s/fault/live"}
-    assert granted("agent-1", "query", "ingress") == {"swarm/s/agent/2/state", "swarm/s/agent/4/state"}
+    assert granted("agent-1", "query", "ingress") == {"swarm/s/agent/2/state", "swarm/s/agent/4/state", "swarm/s/fault/live"}
     assert granted("agent-3", "liveliness_token", "ingress") == {"swarm/s/alive/agent/3"}
     assert granted("gateway", "put", "ingress") == {f"swarm/s/vehicle/{i}/{kind}" for i in range(1, 5)
                                                     for kind in ("telemetry", "status")} | {"swarm/s/gateway/stats"}

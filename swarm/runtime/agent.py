@@ -140,10 +140,12 @@ class AgentNode:
         self.state_file = None if state_dir is None else state_path(state_dir, agent_id)
         self.digest = scenario_digest(scenario)
         self.resumed_from: int | None = None  # the tick of the state a restarted agent resumed from
-        self.state_pub = session.declare_publisher(state_key(swarm, agent_id))
+        # best effort: on a session that also has a UDP link, the data goes over it (a lost datagram
+        # is one lost message; over TCP it would hold up every later one until sent again)
+        self.state_pub = session.declare_publisher(state_key(swarm, agent_id), reliability=zenoh.Reliability.BEST_EFFORT)
         self.stats_pub = session.declare_publisher(stats_key(swarm, agent_id))
         self.stats_every = max(1, int(round(STATS_EVERY_S / self.period)))  # ticks between live counters
-        self.cmd_pub = session.declare_publisher(command_key(swarm, agent_id))
+        self.cmd_pub = session.declare_publisher(command_key(swarm, agent_id), reliability=zenoh.Reliability.BEST_EFFORT)
         self.state_subs = {j: session.declare_subscriber(state_key(swarm, j), zenoh.handlers.RingChannel(CHANNEL_CAPACITY))
                            for j in self.neighbours}
         self.telemetry_sub = session.declare_subscriber(telemetry_key(swarm, agent_id),
@@ -255,6 +257,12 @@ class AgentNode:
             self.links = LinkFaults(self.links.faults + LinkFaults.of([fault]).faults)
             self.kept_ticks = self.links.kept_ticks(self.period)
             self.counts["live_faults"] += 1
+
+    def query_live_faults(self) -> None:
+        """Take in the faults injected into the running swarm before this agent started (a restart)."""
+        for reply in self.session.get(live_fault_key(self.swarm), timeout=1.0):
+            if reply.ok is not None:
+                self._accept(self._on_live_fault, bytes(reply.ok.payload), 0)
 
     def _on_query(self, query: zenoh.Query) -> None:
         payload = self.last_state_payload
@@ -458,6 +466,7 @@ def main(args: argparse.Namespace) -> int:
             raise_on_stop_signals()
             if args.clock == "wallclock":
                 node.query_neighbours()
+                node.query_live_faults()
             node.warm_up()
             node.announce()
             (node.run_lockstep if args.clock == "lockstep" else node.run_wallclock)()

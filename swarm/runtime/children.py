@@ -29,7 +29,8 @@ class Child:
     """A started process: ``must_finish`` (the run is over when all such have exited 0), ``base``
     (what the swarm runs on: stopped after the rest), ``grace`` (s between SIGTERM and SIGKILL) and
     how to start it again; ``restart_at`` (monotonic s) is set while it waits to be restarted, and
-    ``retired`` once a fault has killed it for good."""
+    ``retired`` once a fault has killed it for good. ``restarts`` counts every start after the first,
+    ``planned`` those a fault asked for (they do not spend the supervision's ``max_restarts``)."""
 
     name: str
     proc: subprocess.Popen
@@ -41,6 +42,7 @@ class Child:
     cwd: Path | None = None
     env: dict[str, str] | None = None
     restarts: int = 0
+    planned: int = 0
     restart_at: float | None = None
     retired: bool = False
     ready_line: str | None = None  # what its log says once it serves (each start, again)

@@ -67,6 +67,8 @@ class FaultPlan:
             target.proc.kill()
             gap = fault.gap if isinstance(fault, RouterRestartSpec) else fault.restart_after
             target.retired, target.restart_at = gap is None, None if gap is None else now + gap
+            if gap is not None:
+                target.planned += 1
 
 
 def _target(fault: FaultSpec, children: dict[str, Child]) -> Child | None:

@@ -39,7 +39,7 @@ from swarm.runtime.report import write_counters, write_report
 from swarm.runtime.secure import agent_user, write_secure_files
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
-from swarm.runtime.ports import free_port, free_ports
+from swarm.runtime.ports import free_ports
 from swarm.runtime.session import session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
@@ -151,6 +151,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
               f"use --clock wallclock", file=sys.stderr)
         return 2
     problems = lockstep_problems(scenario) if clock == "lockstep" else []
+    if secure and scenario.network.routers > 1:
+        problems.append("--secure with network.routers = 2: a secured router does not yet authenticate to another")
     if secure and session_mode == "peer":
         problems.append("--secure --mode peer: access control is enforced by the router, which peers bypass; "
                         "a secured swarm's processes are clients of the router")
@@ -167,14 +169,15 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     state_dir.mkdir()
     (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
     swarm = scenario.name.replace("/", "_")
-    router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    routers = [f"tcp/127.0.0.1:{port}" for port in free_ports(socket.SOCK_STREAM, scenario.network.routers)]
+    router = routers[0]
     common = ["--scenario", str(scenario_path), *sum((["--set", o] for o in overrides), [])]
     files = write_secure_files(run_dir / "secure", swarm, asm.graph, router) if secure else None
 
     def zenoh_args(user: str) -> list[str]:
         """The session flags of ``user``'s process (its credentials, in a secured swarm)."""
         own = [] if files is None else ["--config", str(files.of(user))]
-        return ["--connect", router, "--swarm", swarm, "--mode", session_mode, *own]
+        return [*(arg for r in routers for arg in ("--connect", r)), "--swarm", swarm, "--mode", session_mode, *own]
 
     launch = Launch(run_dir)
     interrupted = False
@@ -188,12 +191,17 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     status, ended = 1, "the launcher failed"
     try:
         guarded = [] if files is None else ["--config", str(files.router), "--alarms", swarm]
-        r = launch.start("router", ["router", "--listen", router, *guarded], must_finish=False)
-        r.ready_line = "router listening"
-        _wait_for_line(r.log, r.ready_line, r.proc, 20.0)
-        r.ready = 1
-        own = session_config("peer", [router]) if files is None else \
-            session_config("client", [router], config_file=files.of("launcher"))
+        for k, endpoint in enumerate(routers):  # the second joins the first: one network, either one enough
+            joins = [] if k == 0 else ["--connect", router]
+            r = launch.start("router" if k == 0 else f"router {k + 1}",
+                             ["router", "--listen", endpoint, *joins, *guarded], must_finish=False)
+            r.ready_line = "router listening"
+            _wait_for_line(r.log, r.ready_line, r.proc, 20.0)
+            r.ready = 1
+        if len(routers) > 1:
+            print(f"routers {', '.join(routers)}: every process connects to both", file=sys.stderr, flush=True)
+        own = session_config("peer", routers) if files is None else \
+            session_config("client", routers, config_file=files.of("launcher"))
         with zenoh.open(own) as session:
             rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS,
                            recording_cap)
@@ -255,7 +263,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
 
 def _refusal(child: Child, supervision: SupervisionSpec, clock: str, flown: bool) -> str | None:
     """Why ``child``, which died, is not restarted; None when it is."""
-    role = "agents" if child.name.startswith("agent ") else child.name
+    role = {"agent": "agents", "router": "router"}.get(child.name.split()[0], child.name)
     if role not in ("agents", "gateway", "router"):
         return "the vehicles' own processes are not restarted: they hold the flight's state"
     if clock == "lockstep":
@@ -264,8 +272,8 @@ def _refusal(child: Child, supervision: SupervisionSpec, clock: str, flown: bool
         return "a gateway that flies vehicles through their autopilots would fly their take-off again"
     if getattr(supervision, role) == "stop":
         return f"supervision.{role} = \"stop\""
-    if child.restarts >= supervision.max_restarts:
-        return f"it was restarted {child.restarts} times, supervision.max_restarts"
+    if child.restarts - child.planned >= supervision.max_restarts:
+        return f"it was restarted {child.restarts - child.planned} times after dying, supervision.max_restarts"
     return None
 
 
@@ -318,7 +326,8 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
             plan.apply(flight_t, now, launch.named(), _noting(rec))
         for child in launch.due(now):
             launch.restart(child)
-            rec.note(child.name, "restarted", f"restart {child.restarts} of {supervision.max_restarts}")
+            rec.note(child.name, "restarted", f"restart {child.restarts}" + (
+                f" ({child.planned} of them by faults)" if child.planned else f" of {supervision.max_restarts}"))
             print(f"{child.name} restarted (pid {child.proc.pid})", file=sys.stderr, flush=True)
         for child in launch.newly_ready():
             _noting(rec)(child.name, "ready", child.ready_line or "")

@@ -6,7 +6,9 @@ fault of the scenario's swarm (its agent, vehicle or edge exists) is taken - the
 as it will act - and the launcher's watch loop carries it out at its next pass, from the flight
 time of then: a process fault itself (:class:`swarm.runtime.fault_plan.FaultPlan`), a link fault or
 ``vehicle_silent`` by publishing it on ``swarm/<s>/fault/live``, where the agents and the gateway
-add it to their own. Anything else gets an error reply that says why.
+add it to their own. Anything else gets an error reply that says why. The launcher also answers
+queries on ``swarm/<s>/fault/live`` with every fault it has published, so that an agent or a gateway
+that starts again (a restart) carries on with the faults injected before it.
 """
 
 from __future__ import annotations
@@ -28,8 +30,14 @@ class LiveFaults:
         self.ids = {a.id for a in scenario.agents}
         self.flown = scenario.vehicles.flown
         self.requested: queue.Queue[FaultSpec] = queue.Queue()
+        self.published: list[bytes] = []
         self.publisher = session.declare_publisher(live_fault_key(swarm))
         self.queryable = session.declare_queryable(fault_request_key(swarm), self._on_query)
+        self.replay = session.declare_queryable(live_fault_key(swarm), self._on_replay)
+
+    def _on_replay(self, query: zenoh.Query) -> None:
+        for payload in list(self.published):
+            query.reply(query.key_expr, payload)
 
     def _on_query(self, query: zenoh.Query) -> None:
         try:
@@ -55,8 +63,11 @@ class LiveFaults:
 
     def publish(self, fault: FaultSpec) -> None:
         """Send a link fault or ``vehicle_silent`` (``start`` in flight time) to the agents and the gateway."""
-        self.publisher.put(encode_fault(fault))
+        payload = encode_fault(fault)
+        self.published.append(payload)
+        self.publisher.put(payload)
 
     def close(self) -> None:
+        self.replay.undeclare()
         self.queryable.undeclare()
         self.publisher.undeclare()

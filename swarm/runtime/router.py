@@ -19,16 +19,17 @@ from swarm.runtime.session import DEFAULT_ROUTER, router_config
 from swarm.wire import DenialMsg, alarm_key, encode_denial
 
 
-def run_router(listen: list[str], config_file: Path | None, alarms: str | None = None) -> int:
+def run_router(listen: list[str], config_file: Path | None, alarms: str | None = None,
+               connect: list[str] | None = None) -> int:
     """Serve until SIGTERM or SIGINT; prints ``router listening on ...`` once ready. ``alarms``: the
-    swarm whose alarm key gets the access-control denials."""
+    swarm whose alarm key gets the access-control denials; ``connect``: other routers to join."""
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     watch = DenialWatch.of_this_process() if alarms is not None else None
     if watch is not None:
         zenoh.try_init_log_from_env()
-    with zenoh.open(router_config(listen, config_file)) as session:
+    with zenoh.open(router_config(listen, config_file, connect)) as session:
         if watch is not None and alarms is not None:
             publisher = session.declare_publisher(alarm_key(alarms))
             watch.publish = lambda user, action, key, count: publisher.put(
@@ -45,4 +46,4 @@ def run_router(listen: list[str], config_file: Path | None, alarms: str | None =
 
 
 def main(args: argparse.Namespace) -> int:
-    return run_router(args.listen or [DEFAULT_ROUTER], args.config, args.alarms)
+    return run_router(args.listen or [DEFAULT_ROUTER], args.config, args.alarms, args.connect)

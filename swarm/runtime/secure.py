@@ -8,11 +8,11 @@ user         may
 ===========  ===================================================================================
 agent-<i>    publish its state, command and stats; read its graph neighbours' states (and query
              them, when it rejoins), its vehicle's telemetry and the live faults; answer queries on
-             its own state; declare its liveliness token
+             its own state; declare its liveliness token; ask for the live faults so far (a restart)
 gateway      publish every vehicle's telemetry and status and its own stats; read every agent's
-             command and the live faults; declare its token and watch the agents'
-launcher     read everything of the swarm (the recording); answer ``swarm fault`` and publish the
-             live faults (``swarm run`` itself)
+             command and the live faults (and ask for them); declare its token and watch the agents'
+launcher     read everything of the swarm (the recording); answer ``swarm fault``, publish the live
+             faults and answer for them (``swarm run`` itself)
 monitor      read everything of the swarm, and nothing else
 operator     ask for a fault (``swarm fault``)
 ===========  ===================================================================================
@@ -82,7 +82,7 @@ def access_rules(swarm: str, graph: Graph) -> dict[str, list[dict[str, Any]]]:
         users[user] = [*_publishes(user, [state_key(swarm, i), command_key(swarm, i), stats_key(swarm, i)]),
                        *_reads(user, [*neighbours, telemetry_key(swarm, i), live_fault_key(swarm)]),
                        *_answers(user, [state_key(swarm, i)]),
-                       *(_asks(user, neighbours) if neighbours else []),
+                       *_asks(user, [*neighbours, live_fault_key(swarm)]),
                        _rule(f"{user}-token", ["liveliness_token"], "ingress", [alive_key(swarm, "agent", i)]),
                        *_learns_subscribers(user, swarm)]
     agents_alive = [alive_key(swarm, "agent", "*")]
@@ -90,11 +90,13 @@ def access_rules(swarm: str, graph: Graph) -> dict[str, list[dict[str, Any]]]:
         *_publishes("gateway", [*(k for i in graph.agent_ids for k in (telemetry_key(swarm, i), status_key(swarm, i))),
                                 gateway_stats_key(swarm)]),
         *_reads("gateway", [command_key(swarm, "*"), live_fault_key(swarm)]),
+        *_asks("gateway", [live_fault_key(swarm)]),
         _rule("gateway-token", ["liveliness_token"], "ingress", [alive_key(swarm, "gateway", 0)]),
         _rule("gateway-watch", ["declare_liveliness_subscriber", "liveliness_query"], "ingress", agents_alive),
         _rule("gateway-tokens", ["liveliness_token"], "egress", agents_alive),
         *_learns_subscribers("gateway", swarm)]
-    users["launcher"] = [*_reads("launcher", everything), *_answers("launcher", [fault_request_key(swarm)]),
+    users["launcher"] = [*_reads("launcher", everything),
+                         *_answers("launcher", [fault_request_key(swarm), live_fault_key(swarm)]),
                          *_publishes("launcher", [live_fault_key(swarm)]), *_learns_subscribers("launcher", swarm)]
     users["monitor"] = _reads("monitor", everything)
     users["operator"] = _asks("operator", [fault_request_key(swarm)])

@@ -4,6 +4,14 @@ Every node opens a peer session that listens on loopback (an unset listen endpoi
 every interface, and peers reach each other directly only when each listens), connects to the
 router, has multicast scouting off, a short lease (a silent node is dropped after it; the lease
 that counts is the one of the node that goes silent, so every node sets it) and fast reconnect.
+
+On a lossy network give every node a UDP endpoint beside its TCP one (``--listen tcp/A:0 --listen
+udp/A:0``, a router on both): a session with a ``udp/`` endpoint may keep two links to a node
+(``max_links``), and the data - states, commands, telemetry, published best effort - goes over the
+UDP one, where a lost datagram is one lost message, while declarations and queries stay on TCP.
+Over TCP alone a lost packet holds up every message behind it until it is sent again: with 20 % of
+one agent's packets lost that agent stepped 25 times in 20 s and never reached its target
+(docs/faults.md).
 """
 
 from __future__ import annotations
@@ -71,7 +79,14 @@ def session_config(mode: str | None = "peer", connect: list[str] | None = None, 
     elif listen:
         cfg.insert_json5("listen/endpoints", json.dumps(listen))
     cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    _two_links_with_udp(cfg, [*connect, *(listen or [])])
     return cfg
+
+
+def _two_links_with_udp(cfg: zenoh.Config, endpoints: list[str]) -> None:
+    """A TCP and a UDP link to a node where the endpoints include a UDP one (see the module)."""
+    if any(e.startswith("udp/") for e in endpoints):
+        cfg.insert_json5("transport/unicast/max_links", "2")
 
 
 def config_from_args(args: argparse.Namespace) -> zenoh.Config:
@@ -79,11 +94,16 @@ def config_from_args(args: argparse.Namespace) -> zenoh.Config:
     return session_config(args.mode, args.connect, args.listen, args.config)
 
 
-def router_config(listen: list[str], config_file: Path | None = None) -> zenoh.Config:
-    """Config of the Python router: router mode on the given endpoints, multicast off."""
+def router_config(listen: list[str], config_file: Path | None = None, connect: list[str] | None = None) -> zenoh.Config:
+    """Config of the Python router: router mode on the given endpoints, multicast off, and connected
+    to the routers ``connect`` names (retrying as the sessions do: routers of one swarm form one network)."""
     cfg = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
     cfg.insert_json5("mode", '"router"')
     cfg.insert_json5("listen/endpoints", json.dumps(listen))
+    if connect:
+        cfg.insert_json5("connect/endpoints", json.dumps(connect))
+        cfg.insert_json5("connect/retry", json.dumps(RETRY))
+    _two_links_with_udp(cfg, [*listen, *(connect or [])])
     cfg.insert_json5("scouting/multicast/enabled", "false")
     cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
     return cfg
