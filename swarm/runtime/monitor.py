@@ -47,10 +47,17 @@ def alarms(rejected: dict[str, dict[str, int]], shown: dict[str, dict[str, int]]
     return lines
 
 
+def _rejections(payload: bytes, sender: int) -> dict[str, int]:
+    """The rejection counts (by reason) in a node's counters."""
+    counts = decode_stats(payload, sender).counters.get("messages_rejected", {})
+    return counts if isinstance(counts, dict) else {}
+
+
 def main(args: argparse.Namespace) -> int:
     latest: dict[int, tuple[int, float, np.ndarray, np.ndarray, int]] = {}
     phases: dict[int, VehicleStatusMsg] = {}
-    node_rejected: dict[str, dict[str, int]] = {}  # "agent i" / "gateway" -> its rejections so far
+    agent_rejected: dict[int, dict[str, int]] = {}  # each agent's rejections so far
+    gateway_rejected: dict[int, dict[str, int]] = {}  # the gateway's (id 0)
     shown: dict[str, dict[str, int]] = {}
     denials: deque[DenialMsg] = deque()  # the router's alarms not yet shown
     rejected: Counter[str] = Counter()
@@ -71,31 +78,11 @@ def main(args: argparse.Namespace) -> int:
                 rejected[err.reason] += 1
         return on_sample
 
-    def on_stats(node: Callable[[str], tuple[str, int] | None]):
-        """A callback that keeps the rejections in the counters of the node (name, id) its key names."""
-        def on_sample(sample: zenoh.Sample) -> None:
-            named = node(str(sample.key_expr))
-            if named is None:
-                rejected["bad_key"] += 1
-                return
-            name, sender = named
-            try:
-                counts = decode_stats(bytes(sample.payload), sender).counters.get("messages_rejected", {})
-            except Rejected as err:
-                rejected[err.reason] += 1
-                return
-            node_rejected[name] = counts if isinstance(counts, dict) else {}
-        return on_sample
-
     def on_alarm(sample: zenoh.Sample) -> None:
         try:
             denials.append(decode_denial(bytes(sample.payload)))
         except Rejected as err:
             rejected[err.reason] += 1
-
-    def agent_node(key: str) -> tuple[str, int] | None:
-        i = agent_of_key(key, "stats")
-        return None if i is None else (f"agent {i}", i)
 
     end = None if args.seconds is None else time.monotonic() + args.seconds
     with zenoh.open(config_from_args(args)) as session:
@@ -104,13 +91,16 @@ def main(args: argparse.Namespace) -> int:
                 session.declare_subscriber(f"swarm/{args.swarm}/vehicle/*/status",
                                            keep(lambda key: vehicle_of_key(key, "status"), decode_status, phases)),
                 session.declare_subscriber(f"swarm/{args.swarm}/agent/*/stats",
-                                           on_stats(agent_node)),
-                session.declare_subscriber(gateway_stats_key(args.swarm), on_stats(lambda key: ("gateway", 0))),
+                                           keep(lambda key: agent_of_key(key, "stats"), _rejections, agent_rejected)),
+                session.declare_subscriber(gateway_stats_key(args.swarm),
+                                           keep(lambda key: 0, _rejections, gateway_rejected)),
                 session.declare_subscriber(alarm_key(args.swarm), on_alarm)]
         try:
             while not stop.wait(1.0):
                 taken = [denials.popleft() for _ in range(len(denials))]
-                for line in alarms(dict(node_rejected), shown, taken):
+                nodes = {**{f"agent {i}": c for i, c in list(agent_rejected.items())},
+                         **({"gateway": gateway_rejected[0]} if 0 in gateway_rejected else {})}
+                for line in alarms(nodes, shown, taken):
                     print(line, flush=True)
                 print(f"{len(latest)} agents" + (f", unreadable {dict(rejected)}" if rejected else ""))
                 for agent in sorted(latest):
