@@ -12,14 +12,13 @@ import argparse
 import signal
 import sys
 
-import zenoh
 
 from gateway.bridge import Gateway
 from gateway.flight_gateway import FlightError, FlightGateway
 from gateway.link import LinkError
 from swarm.assembly import agents_in_order
 from swarm.runtime.heap import freeze_startup_objects
-from swarm.runtime.session import config_from_args, use_compact_runtime
+from swarm.runtime.session import config_from_args, open_session, use_compact_runtime
 from swarm.scenario import load_scenario
 
 
@@ -43,7 +42,7 @@ def main(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     age_limit = vehicles.age_limit(scenario.control_period) if args.command_age_limit is None else args.command_age_limit
-    with zenoh.open(config_from_args(args)) as session:
+    with open_session(config_from_args(args)) as session:
         if flown:
             gw: Gateway = FlightGateway(session, args.swarm, args.scenario, args.overrides, _links(args), age_limit)
         else:

@@ -48,19 +48,26 @@ def both(flag: str, address: str, port: int) -> list[str]:
     return [flag, f"tcp/{address}:{port}", flag, f"udp/{address}:{port}"]
 
 
+ROUTER_PORT, GATEWAY_PORT, AGENT_PORT = 7447, 7450, 7460
+RING = {1: (2, 4), 2: (1, 3), 3: (2, 4), 4: (3, 1)}
+
+
 def start_swarm(lab: Lab, nodes, out: Path) -> subprocess.Popen:
     """Router, plant and gateway on ``ground``, agent i on ``agent<i>``, peers over the bridge, in wall
-    clock, each node on TCP and UDP (docs/faults.md); the plant's process (it ends the flight)."""
+    clock, each node on TCP and UDP at a fixed port, each agent connected to the router, the gateway
+    and its neighbours (a gossiped link is tried once; these are retried until up - docs/faults.md);
+    the plant's process (it ends the flight)."""
     ground = lab.addresses["ground"]
     common = ["--scenario", str(LOSSY), "--clock", "wallclock"]
-    zenoh = ["--swarm", "netns", *both("--connect", ground, 7447)]
-    nodes("router", *both("--listen", ground, 7447), prefix=lab.prefix("ground"))
+    zenoh = ["--swarm", "netns", *both("--connect", ground, ROUTER_PORT)]
+    nodes("router", *both("--listen", ground, ROUTER_PORT), prefix=lab.prefix("ground"))
     time.sleep(1.5)
     plant = nodes("plant", *common, "--ports", PORTS, "--out", str(out), prefix=lab.prefix("ground"))
-    nodes("gateway", *common, *zenoh, "--ports", PORTS, *both("--listen", ground, 0), prefix=lab.prefix("ground"))
+    nodes("gateway", *common, *zenoh, "--ports", PORTS, *both("--listen", ground, GATEWAY_PORT), prefix=lab.prefix("ground"))
     for i in AGENTS:
-        nodes("agent", *common, *zenoh, "--id", str(i), *both("--listen", lab.addresses[f"agent{i}"], 0),
-              prefix=lab.prefix(f"agent{i}"))
+        peers = [arg for j in RING[i] for arg in both("--connect", lab.addresses[f"agent{j}"], AGENT_PORT)]
+        nodes("agent", *common, *zenoh, *both("--connect", ground, GATEWAY_PORT), *peers, "--id", str(i),
+              *both("--listen", lab.addresses[f"agent{i}"], AGENT_PORT), prefix=lab.prefix(f"agent{i}"))
     return plant
 
 
@@ -74,8 +81,8 @@ def wait_for_flight(out: Path, after: float) -> None:
     time.sleep(after)
 
 
-def flown(out: Path, plant: subprocess.Popen, converged: bool) -> dict:
-    """The plant's truth of the whole flight, once it has ended; checked safe (and converged)."""
+def flown(out: Path, plant: subprocess.Popen) -> dict:
+    """The plant's truth of the whole flight, once it has ended; checked safe and converged."""
     assert plant.wait(timeout=180) == 0, "\n".join(f.read_text(errors="replace")[-600:] for f in out.glob("*.log"))
     truth = json.loads((out / "plant.json").read_text())
     asm = assemble(load_scenario(LOSSY))
@@ -83,19 +90,18 @@ def flown(out: Path, plant: subprocess.Popen, converged: bool) -> dict:
     error = float(np.linalg.norm(final - asm.targets, axis=1).max())
     assert min(min(h) for h in truth["min_h"].values()) >= 0.0, truth["min_h"]  # never inside an obstacle
     assert truth["min_distance"] is None or truth["min_distance"] > 0.5  # nor two vehicles within the safety radius
-    if converged:
-        assert error < 0.05, error  # the formation reached
+    assert error < 0.05, error  # the formation reached
     return truth
 
 
-def test_an_agent_on_a_lossy_link_cut_off_for_3_s_leaves_the_swarm_safe(lab, nodes, tmp_path):
+def test_an_agent_on_a_lossy_link_cut_off_for_3_s_leaves_the_swarm_safe_and_converged(lab, nodes, tmp_path):
     lab.loss(20, "agent3")
     plant = start_swarm(lab, nodes, tmp_path)
     wait_for_flight(tmp_path, 4.0)
     lab.blackout("agent3")
     time.sleep(3.0)
     cut = lab.restore("agent3")
-    flown(tmp_path, plant, converged=False)  # reached in 3 of 4 runs: not yet always (docs/faults.md)
+    flown(tmp_path, plant)
     lost = lab.dropped()["loss"]
     assert lost > 500 and cut > 100, (lost, cut)  # the network did lose, and cut agent 3 off
 
@@ -106,6 +112,6 @@ def test_a_delayed_link_between_agents_leaves_the_swarm_safe_and_converged(lab, 
         unavailable(problem)
     lab.delay("agent2", 100.0, to=["agent1", "agent3"])  # its states reach its neighbours 0.1 s late
     plant = start_swarm(lab, nodes, tmp_path)
-    flown(tmp_path, plant, converged=True)
+    flown(tmp_path, plant)
     held = lab.stop_delays()
     assert held[0] > 1000, held  # agent 2's packets to them went through the queue, each held 100 ms

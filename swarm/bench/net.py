@@ -39,7 +39,7 @@ from swarm.bench.machine import compute_cpu_ms, machine_speed
 from swarm.runtime.launcher import run_swarm
 from swarm.runtime.overload import missed_pct
 from swarm.runtime.ports import free_port
-from swarm.runtime.session import router_config, session_config
+from swarm.runtime.session import open_session, router_config, session_config
 from swarm.scenario import load_scenario, parse_scenario
 
 TEMPLATE = Path(__file__).resolve().parents[2] / "deploy" / "scenarios" / "rates" / "ring_50hz.toml"
@@ -77,7 +77,7 @@ def echo(router: str) -> None:
     router : str
         Zenoh endpoint of the router, e.g. ``tcp/127.0.0.1:7447``.
     """
-    with zenoh.open(session_config("peer", [router])) as session:
+    with open_session(session_config("peer", [router])) as session:
         pong = session.declare_publisher(PONG_KEY)
         ping = session.declare_subscriber(PING_KEY, lambda sample: pong.put(bytes(sample.payload)))
         sys.stdin.read()
@@ -151,7 +151,7 @@ def zenoh_rtt(samples: int = 2000) -> dict[str, float]:
     """
     router = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     pongs: queue.SimpleQueue[bytes] = queue.SimpleQueue()
-    with zenoh.open(router_config([router])), zenoh.open(session_config("peer", [router])) as session:
+    with open_session(router_config([router])), open_session(session_config("peer", [router])) as session:
         pub = session.declare_publisher(PING_KEY)
         sub = session.declare_subscriber(PONG_KEY, lambda sample: pongs.put(bytes(sample.payload)))
         proc = _start_echo(router)

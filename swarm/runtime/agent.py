@@ -66,7 +66,7 @@ from swarm.runtime.agent_state_file import (AgentState, StateFileError, load_sta
 from swarm.runtime.heap import freeze_startup_objects
 from swarm.runtime.interrupts import Interrupted, WaitTimeout, deadline, ignore_stop_signals, raise_on_stop_signals
 from swarm.runtime.scheduling import use_batch_scheduling
-from swarm.runtime.session import config_from_args, use_compact_runtime
+from swarm.runtime.session import config_from_args, open_session, use_compact_runtime
 from swarm.scenario import Scenario, load_scenario
 from swarm.sim.timeseries import STATUS_CODES
 from swarm.wire import (FUTURE_TICKS, CommandMsg, Rejected, StateMsg, StatsMsg, TelemetryMsg, alive_key, check_tick,
@@ -458,7 +458,7 @@ def main(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     use_batch_scheduling()
     use_compact_runtime()
-    with zenoh.open(config_from_args(args)) as session:
+    with open_session(config_from_args(args)) as session:
         node = AgentNode(session, args.swarm, scenario, args.id, args.clock, args.state_dir)
         freeze_startup_objects()
         code = 0

@@ -17,7 +17,7 @@ import zenoh
 
 from swarm.fault_spec import FaultError, describe, parse_fault
 from swarm.overrides import parse_value
-from swarm.runtime.session import config_from_args
+from swarm.runtime.session import config_from_args, open_session
 from swarm.wire import encode_fault, fault_request_key
 
 ANSWER_TIMEOUT = 5.0  # s
@@ -52,7 +52,7 @@ def main(args: argparse.Namespace) -> int:
     except FaultError as err:
         print(f"swarm fault: {args.kind}: {err}", file=sys.stderr)
         return 2
-    with zenoh.open(config_from_args(args)) as session:
+    with open_session(config_from_args(args)) as session:
         replies = _ask(session, fault_request_key(args.swarm), encode_fault(fault))
     if not replies:
         print(f"swarm fault: no swarm run of swarm {args.swarm!r} answered on {fault_request_key(args.swarm)} "

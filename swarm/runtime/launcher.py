@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import zenoh
 
 from swarm.assembly import assemble
 from swarm.fault_spec import PROCESS_KINDS, describe
@@ -40,7 +39,7 @@ from swarm.runtime.secure import agent_user, write_secure_files
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
 from swarm.runtime.ports import free_ports
-from swarm.runtime.session import session_config
+from swarm.runtime.session import open_session, session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
 from swarm.supervision_spec import SupervisionSpec
@@ -202,7 +201,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
             print(f"routers {', '.join(routers)}: every process connects to both", file=sys.stderr, flush=True)
         own = session_config("peer", routers) if files is None else \
             session_config("client", routers, config_file=files.of("launcher"))
-        with zenoh.open(own) as session:
+        with open_session(own) as session:
             rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS,
                            recording_cap)
             live = LiveFaults(session, swarm, scenario) if clock == "wallclock" and record else None

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from swarm.runtime.session import config_from_args
+from swarm.runtime.session import config_from_args, open_session
 from swarm.wire import (DenialMsg, Rejected, VehicleStatusMsg, agent_of_key, alarm_key, decode_denial, decode_stats,
                         decode_status, gateway_stats_key, observe_state, vehicle_of_key)
 
@@ -85,7 +85,7 @@ def main(args: argparse.Namespace) -> int:
             rejected[err.reason] += 1
 
     end = None if args.seconds is None else time.monotonic() + args.seconds
-    with zenoh.open(config_from_args(args)) as session:
+    with open_session(config_from_args(args)) as session:
         subs = [session.declare_subscriber(f"swarm/{args.swarm}/agent/*/state",
                                            keep(lambda key: agent_of_key(key, "state"), observe_state, latest)),
                 session.declare_subscriber(f"swarm/{args.swarm}/vehicle/*/status",

@@ -15,7 +15,7 @@ from pathlib import Path
 import zenoh
 
 from swarm.runtime.denials import ALARM_EVERY_S, DenialWatch
-from swarm.runtime.session import DEFAULT_ROUTER, router_config
+from swarm.runtime.session import DEFAULT_ROUTER, open_session, router_config
 from swarm.wire import DenialMsg, alarm_key, encode_denial
 
 
@@ -29,7 +29,7 @@ def run_router(listen: list[str], config_file: Path | None, alarms: str | None =
     watch = DenialWatch.of_this_process() if alarms is not None else None
     if watch is not None:
         zenoh.try_init_log_from_env()
-    with zenoh.open(router_config(listen, config_file, connect)) as session:
+    with open_session(router_config(listen, config_file, connect)) as session:
         if watch is not None and alarms is not None:
             publisher = session.declare_publisher(alarm_key(alarms))
             watch.publish = lambda user, action, key, count: publisher.put(

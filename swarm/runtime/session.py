@@ -2,16 +2,27 @@
 
 Every node opens a peer session that listens on loopback (an unset listen endpoint would mean
 every interface, and peers reach each other directly only when each listens), connects to the
-router, has multicast scouting off, a short lease (a silent node is dropped after it; the lease
-that counts is the one of the node that goes silent, so every node sets it) and fast reconnect.
+router, has multicast scouting off, fast reconnect, a 1 s handshake timeout and a 10 s lease.
 
-On a lossy network give every node a UDP endpoint beside its TCP one (``--listen tcp/A:0 --listen
-udp/A:0``, a router on both): a session with a ``udp/`` endpoint may keep two links to a node
+- **Lease** (a link that hears nothing for it is closed; the lease that counts is the one of the
+  node that goes silent, so every node sets it). It is not what detects a dead or silent node - a
+  killed process's sockets close at once, and agents and the gateway judge data by its age - so it
+  is kept long enough to ride out a short cut: with 3 s, a 3 s cut of one agent's lossy link (or
+  TCP's own retransmission back-off under 20 % loss) closed its links, the whole session was opened
+  again over the lossy link, and the agent was cut off for 10-20 s; with 10 s, for the cut.
+- **Handshake timeout** (``transport/unicast/open_timeout`` and ``accept_timeout``, 10 s by
+  default): a link whose handshake lost a packet is retried after 1 s instead of 10.
+
+On a lossy network give every node a UDP endpoint beside its TCP one (``--listen tcp/A:P --listen
+udp/A:P``, a router on both): a session with a ``udp/`` endpoint may keep two links to a node
 (``max_links``), and the data - states, commands, telemetry, published best effort - goes over the
 UDP one, where a lost datagram is one lost message, while declarations and queries stay on TCP.
 Over TCP alone a lost packet holds up every message behind it until it is sent again: with 20 % of
-one agent's packets lost that agent stepped 25 times in 20 s and never reached its target
-(docs/faults.md).
+one agent's packets lost that agent stepped 25 times in 20 s and never reached its target. A link
+that a peer found by gossip is tried once, over the first endpoint that answers, so on a lossy link
+it may end up TCP only; a ``--connect`` endpoint is retried until its link is up. So on a lossy
+network each node connects, by fixed ports, to the nodes it exchanges data with (an agent to the
+router, the gateway and its neighbours) - docs/faults.md.
 """
 
 from __future__ import annotations
@@ -19,12 +30,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import zenoh
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
-LEASE_MS = 3000
+LEASE_MS = 10000
+HANDSHAKE_TIMEOUT_MS = 1000
 RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 2}  # back within 0.5 s of a router
 COMPACT_RUNTIME = "(app: (worker_threads: 1), acc: (handover: app), net: (handover: app), rx: (handover: app), tx: (handover: app))"
 
@@ -78,15 +93,33 @@ def session_config(mode: str | None = "peer", connect: list[str] | None = None, 
         cfg.insert_json5("listen/endpoints", json.dumps(listen or ["tcp/127.0.0.1:0"]))
     elif listen:
         cfg.insert_json5("listen/endpoints", json.dumps(listen))
-    cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
-    _two_links_with_udp(cfg, [*connect, *(listen or [])])
+    _transport(cfg, [*connect, *(listen or [])])
     return cfg
 
 
-def _two_links_with_udp(cfg: zenoh.Config, endpoints: list[str]) -> None:
-    """A TCP and a UDP link to a node where the endpoints include a UDP one (see the module)."""
+def _transport(cfg: zenoh.Config, endpoints: list[str]) -> None:
+    """The lease and the handshake timeouts, and a TCP and a UDP link to a node where the endpoints
+    include a UDP one (see the module)."""
+    cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
+    cfg.insert_json5("transport/unicast/open_timeout", str(HANDSHAKE_TIMEOUT_MS))
+    cfg.insert_json5("transport/unicast/accept_timeout", str(HANDSHAKE_TIMEOUT_MS))
     if any(e.startswith("udp/") for e in endpoints):
         cfg.insert_json5("transport/unicast/max_links", "2")
+
+
+@contextmanager
+def open_session(cfg: zenoh.Config) -> Iterator[zenoh.Session]:
+    """``zenoh.open(cfg)``, closed on the way out. A close that times out (Zenoh waits for links
+    that are down, e.g. across a cut network) is reported on stderr instead of raised: the process
+    has done its work and exits."""
+    session = zenoh.open(cfg)
+    try:
+        yield session
+    finally:
+        try:
+            session.close()
+        except zenoh.ZError as err:
+            print(f"zenoh: closing the session: {err}", file=sys.stderr, flush=True)
 
 
 def config_from_args(args: argparse.Namespace) -> zenoh.Config:
@@ -103,7 +136,6 @@ def router_config(listen: list[str], config_file: Path | None = None, connect: l
     if connect:
         cfg.insert_json5("connect/endpoints", json.dumps(connect))
         cfg.insert_json5("connect/retry", json.dumps(RETRY))
-    _two_links_with_udp(cfg, [*listen, *(connect or [])])
+    _transport(cfg, [*listen, *(connect or [])])
     cfg.insert_json5("scouting/multicast/enabled", "false")
-    cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
     return cfg
