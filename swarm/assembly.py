@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
-from swarm.control.agent_controller import AgentController, ControllerSettings, InputLimits, PairSafety
+from swarm.control.agent_controller import AgentController, Circulation, ControllerSettings, InputLimits, PairSafety
+from swarm.control.authority import authority_radius
 from swarm.control.barriers import BarrierField
 from swarm.control.design import Design, design_gains
 from swarm.control.matching import matching_parameters
@@ -73,6 +74,12 @@ def build_plant(s: Scenario) -> Plant:
     return UncertainLinearPlant(_per_agent(s, "A", n, n), b, lam, xi, omega)
 
 
+def _circulation(s: Scenario) -> Circulation | None:
+    """The controller's deadlock resolution, None for ``filter.resolution.mode = "none"``."""
+    spec = s.filter.resolution
+    return Circulation(spec.reach, spec.gain, spec.pairs) if spec.mode == "circulation" else None
+
+
 def _gains(s: Scenario) -> tuple[np.ndarray, ...]:
     m = s.m
     raw = [s.adaptation.Gamma1, s.adaptation.Gamma2, s.adaptation.Gamma3]
@@ -126,6 +133,15 @@ class Assembly:
     barriers: BarrierField
 
     @property
+    def authority_radius(self) -> float | None:
+        """Radius (m) about the origin beyond which the drift of the scenario's true plant beats the
+        speed limit (:mod:`swarm.control.authority`); None without a limit, a drift, or a linear plant."""
+        plant = self.plant
+        if not isinstance(plant, UncertainLinearPlant):
+            return None
+        return authority_radius(plant.a, plant.b, plant.lam, plant.xi, plant.omega, self.scenario.limits.speed)
+
+    @property
     def parameter_columns(self) -> int:
         """q, the columns of theta = [theta_1 theta_2 theta_3 (theta_4)]: n + n + p (+ n)."""
         s = self.scenario
@@ -157,6 +173,7 @@ class Assembly:
             pairs=_pairs(s),
             limits=InputLimits(s.limits.speed, s.limits.accel),
             tracking_bound=s.tracking_bound,
+            circulation=_circulation(s),
         )
         return AgentController(settings, self.x0[k], theta0)
 

@@ -44,11 +44,14 @@ def _add_scenario_args(p: argparse.ArgumentParser) -> None:
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     from swarm.assembly import assemble
+    from swarm.authority_check import authority_warnings
     from swarm.fault_spec import LINK_KINDS, describe
     from swarm.sim.run import run_simulation
 
     scenario = load_scenario(args.scenario, args.overrides)
     asm = assemble(scenario.as_paper_law() if args.paper_law else scenario)
+    for line in authority_warnings(asm):
+        print(f"swarm sim: WARNING: {line}", file=sys.stderr)
     out = args.out or Path("runs") / asm.scenario.name.replace("/", "_")
 
     def progress(t: float, x: np.ndarray) -> None:
@@ -65,7 +68,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"swarm sim: flying without the faults that act on processes and vehicles ({'; '.join(unsimulated)}): "
               f"swarm run applies them", file=sys.stderr)
     metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots)
-    keys = ("safe", "min_h", "collided_agents", "final_formation_error", "settled_formation_error",
+    keys = ("safe", "converged", "stalled", "min_h", "collided_agents", "final_formation_error", "settled_formation_error",
             "final_equilibrium_error", "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
             "diverged", "wall_time_s")
     print(json.dumps({k: metrics[k] for k in keys}, indent=2))
@@ -74,7 +77,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
 
 def _cmd_design(args: argparse.Namespace) -> int:
-    from swarm.assembly import build_design
+    from swarm.assembly import assemble, build_design
+    from swarm.authority_check import authority_warnings
     from swarm.control.matching import matching_parameters
 
     s = load_scenario(args.scenario, args.overrides)
@@ -86,6 +90,12 @@ def _cmd_design(args: argparse.Namespace) -> int:
     names = ["theta_1", "theta_2", "theta_3", "theta_4"]
     for name, t0, ts in zip(names, est.blocks, true.blocks):
         print(f"{name}(0) =\n{np.array2string(t0, precision=4)}\n{name}* (true plant) =\n{np.array2string(ts, precision=4)}")
+    asm = assemble(s)
+    radius = asm.authority_radius
+    print("authority radius: " + ("none (no drift the speed limit must beat)" if radius is None else
+                                  f"{radius:.2f} m (docs/crowds.md): starts, targets and obstacle transits within it"))
+    for line in authority_warnings(asm):
+        print(f"WARNING: {line}")
     return 0
 
 
@@ -144,6 +154,14 @@ def _cmd_bench_faults(args: argparse.Namespace) -> int:
     fig = bench_faults(args.out)
     print(json.dumps(fig) if args.json else format_report(fig))
     return 0 if all(row["status"] == 0 for row in fig["rows"]) else 1
+
+
+def _cmd_bench_crowds(args: argparse.Namespace) -> int:
+    from swarm.bench.crowds import bench_crowds, format_report
+
+    fig = bench_crowds(args.seed, args.count, args.sizes, args.workers)
+    print(json.dumps(fig) if args.json else format_report(fig))
+    return 0
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -330,6 +348,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print the figures as one JSON line")
     b.add_argument("--out", type=Path, help="keep the runs here (default: a temporary folder)")
     b.set_defaults(func=_cmd_bench_faults)
+    b = bench.add_parser("crowds", help="success rate on random crowd scenarios, beside the plain filter (docs/crowds.md)")
+    b.add_argument("--seed", type=int, default=1, help="seed of the generated scenarios (default 1)")
+    b.add_argument("--count", type=_at_least_one, default=50, metavar="K", help="scenarios per size (default 50)")
+    b.add_argument("--sizes", type=_sizes, default=(4, 8, 12, 16), metavar="N,N,...", help="swarm sizes (default 4,8,12,16)")
+    b.add_argument("--workers", type=_at_least_one, help="simulations in parallel (default: one per core)")
+    b.add_argument("--json", action="store_true", help="print the figures and every run as one JSON line")
+    b.set_defaults(func=_cmd_bench_crowds)
     return parser
 
 

@@ -50,7 +50,12 @@ def settle_time(t: np.ndarray, error: np.ndarray, fraction: float) -> float | No
     float or None
         None when the error is outside the band at the end.
     """
-    band = fraction * error[0]
+    return time_within(t, error, fraction * error[0])
+
+
+def time_within(t: np.ndarray, error: np.ndarray, band: float) -> float | None:
+    """Earliest time after which ``error`` (K,) stays within ``band`` (m) to the end of ``t`` (K,) (s);
+    None when it ends outside."""
     outside = np.nonzero(error > band)[0]
     if outside.size == 0:
         return float(t[0])

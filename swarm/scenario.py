@@ -140,12 +140,22 @@ class EtaBarUpsilon(_Strict):
         return self
 
 
+class ResolutionSpec(_Strict):
+    """Deadlock resolution of the filter's nominal input (swarm/control/circulation.py)."""
+
+    mode: Literal["none", "circulation"] = "none"
+    reach: float = Field(1.0, gt=0.0)  # m from a constraint's boundary where the turn starts
+    gain: float = Field(1.0, gt=0.0)  # share of the blocked motion turned tangential
+    pairs: bool = False  # turn at other agents too, not only at obstacles
+
+
 class FilterSpec(_Strict):
     enabled: bool = True
     alpha0: float = Field(gt=0.0)
     upsilon: Annotated[Union[ScheduleUpsilon, EtaBarUpsilon], Field(discriminator="mode")]
     tube: float = Field(0.0, ge=0.0)
     constraint: Literal["continuous", "sampled"] = "sampled"
+    resolution: ResolutionSpec = ResolutionSpec()
 
 
 class InteragentSpec(_Strict):
@@ -200,6 +210,8 @@ class SimulationSpec(_Strict):
     dt: float = Field(0.001, gt=0.0, le=0.001)
     duration: float = Field(gt=0.0)
     control_rate: float | None = Field(None, gt=0.0)
+    formation_tolerance: float = Field(0.1, gt=0.0)  # m: an agent this close to its target is in formation
+    arena: float | None = Field(None, gt=0.0)  # m: radius about the origin; an agent beyond it has diverged
 
 
 class ControllerSpec(_Strict):
@@ -270,15 +282,16 @@ class Scenario(_Strict):
 
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
         reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
-        inter-agent barrier (its safety radius still judges the run), no input limits and no tracking
-        bound.  Plant,
+        inter-agent barrier (its safety radius still judges the run), no input limits, no tracking
+        bound and no deadlock resolution.  Plant,
         estimates, gains, obstacles, rates and network stay as they are.
         """
         return self.model_copy(update={
             "controller": ControllerSpec(law="paper"),
             "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
             "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2"}),
-            "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0}),
+            "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0,
+                                                     "resolution": ResolutionSpec()}),
             "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
             "limits": LimitsSpec(),
             "network": self.network.model_copy(update={"tracking_bound": None}),
@@ -308,6 +321,8 @@ def _cross_problems(s: Scenario) -> list[str]:
     out: list[str] = []
     n = s.n
     ids = [a.id for a in s.agents]
+    if s.filter.resolution.mode == "circulation" and n != 2:
+        out.append(f"filter.resolution.mode: circulation turns the motion in the plane (n = 2), but n = {n}")
     if len(set(ids)) != len(ids):
         out.append(f"agents: ids must be unique, got {ids}")
     for k, a in enumerate(s.agents):

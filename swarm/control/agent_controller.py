@@ -15,6 +15,7 @@ import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.barriers import BarrierField
+from swarm.control.circulation import circulate
 from swarm.control.gcbf import barrier_rows
 from swarm.control.input_limits import inner_polytope, velocity_rows
 from swarm.control.qp_filter import INPUT_LIMIT, OBSTACLE, OTHER_AGENT, FilterStatus, GcbfFilter
@@ -80,6 +81,17 @@ class InputLimits:
 
 
 @dataclass(frozen=True)
+class Circulation:
+    """Deadlock resolution (:mod:`swarm.control.circulation`): the nominal motion turned to the
+    agent's right at every obstacle (and, with ``pairs``, every sensed agent) within ``reach`` (m),
+    ``gain`` of it."""
+
+    reach: float = 1.0
+    gain: float = 1.0
+    pairs: bool = False
+
+
+@dataclass(frozen=True)
 class ControllerSettings:
     """Everything one agent's controller needs, fixed for a run.
 
@@ -112,6 +124,8 @@ class ControllerSettings:
     limits : InputLimits
     tracking_bound : float or None
         ||x - z|| (m) beyond which the agent reports that it does not track its reference; None: no bound.
+    circulation : Circulation or None
+        Deadlock resolution of the nominal input; None: the filter's plain nominal.
     """
 
     agent_id: int
@@ -130,6 +144,7 @@ class ControllerSettings:
     pairs: PairSafety | None = None
     limits: InputLimits = InputLimits()
     tracking_bound: float | None = None
+    circulation: Circulation | None = None
 
 
 @dataclass(slots=True)
@@ -263,7 +278,10 @@ class AgentController:
 
         h_z = s.barriers.value(z)
         drift0, z_free = ref.free_motion(z, x, r, coupling_z)  # z' and z_{k+1} are these - (B Theta, step_map) Delta
-        rows, classes = self._rows(t, x, z, drift0, z_free, h_z, u0, theta2, sensed)
+        motion = self._motion(z, drift0, z_free)
+        if s.circulation is not None and s.filter_enabled:
+            delta_star = self._circulated(delta_star, z, h_z, motion, sensed)
+        rows, classes = self._rows(t, x, z, h_z, motion, u0, theta2, sensed)
         status: FilterStatus | None = None
         delta = delta_star
         if rows is not None:
@@ -295,21 +313,43 @@ class AgentController:
             self.rejoining = self._settled < REJOIN_SETTLE_STEPS
         return within and not self.rejoining
 
-    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, drift0: np.ndarray, z_free: np.ndarray, h_z: np.ndarray,
+    def _motion(self, z: np.ndarray, drift0: np.ndarray, z_free: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """What the barrier conditions constrain: (free, motion_map, scale) with the motion free -
+        motion_map Delta - z' (continuous; ``drift0`` is z' at Delta = 0, scale 1) or the held step
+        z_{k+1} - z (sampled; ``z_free`` is z_{k+1} at Delta = 0, scale the period)."""
+        ref = self.settings.reference
+        if self.settings.constraint == "sampled":
+            return z_free - z, ref.step_map, ref.period
+        return drift0, ref.b_theta, 1.0
+
+    def _circulated(self, delta_star: np.ndarray, z: np.ndarray, h_z: np.ndarray,
+                    motion: tuple[np.ndarray, np.ndarray, float], sensed: SensedAgents | None) -> np.ndarray:
+        """Delta* whose motion is turned to the agent's right at every obstacle and sensed agent
+        within reach (:func:`swarm.control.circulation.circulate`)."""
+        s = self.settings
+        assert s.circulation is not None
+        free, motion_map, scale = motion
+        grad = s.barriers.gradient(z)
+        values, grads, others = [h_z], [grad], [np.zeros_like(grad)]
+        if s.circulation.pairs and s.pairs is not None and sensed:
+            diff = z - sensed.x
+            values.append((diff * diff).sum(axis=1) - (s.pairs.distance + sensed.margin) ** 2)
+            grads.append(2.0 * diff)
+            others.append(sensed.v * scale)  # in the units of the motion: m/s, or m per step
+        nominal = free - motion_map @ delta_star
+        turned = circulate(nominal, np.concatenate(values), np.concatenate(grads), s.circulation.reach, s.circulation.gain,
+                           np.concatenate(others))
+        if turned is nominal:
+            return delta_star
+        return np.linalg.solve(motion_map, free - turned)
+
+    def _rows(self, t: float, x: np.ndarray, z: np.ndarray, h_z: np.ndarray, motion: tuple[np.ndarray, np.ndarray, float],
               u0: np.ndarray, theta2: np.ndarray, sensed: SensedAgents | None
               ) -> tuple[tuple[np.ndarray, np.ndarray] | None, list[tuple[int, int]] | None]:
         """Every QP row of this step with the priority class and row count of each block of rows,
-        or (None, None) when there is none.
-
-        ``drift0`` is z' at Delta = 0 (the motion of the continuous barrier condition) and ``z_free``
-        z_{k+1} at Delta = 0 (that of the sampled one).
-        """
+        or (None, None) when there is none; ``motion`` is :meth:`_motion`'s."""
         s = self.settings
-        ref = s.reference
-        if s.constraint == "sampled":
-            free, motion_map, scale = z_free - z, ref.step_map, ref.period
-        else:
-            free, motion_map, scale = drift0, ref.b_theta, 1.0
+        free, motion_map, scale = motion
         mats, vecs, classes = [], [], []
 
         def add(rows: tuple[np.ndarray, np.ndarray] | None, priority: int) -> None:
@@ -331,7 +371,7 @@ class AgentController:
             if limits.speed is not None:
                 add(velocity_rows(d_b, theta2, d_b_u0, cscale * limits.speed), INPUT_LIMIT)
             if limits.accel is not None:
-                add(velocity_rows(d_b, theta2, d_b_u0 - directions @ self._last_command, cscale * limits.accel * ref.period),
+                add(velocity_rows(d_b, theta2, d_b_u0 - directions @ self._last_command, cscale * limits.accel * s.reference.period),
                     INPUT_LIMIT)
         if not mats:
             return None, None

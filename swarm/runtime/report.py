@@ -18,6 +18,7 @@ from sim_plant.truth import read_truth
 from swarm.assembly import Assembly, assemble
 from swarm.control.design import reference_equilibrium
 from swarm.metrics import compute_metrics
+from swarm.outcome import outcome_metrics
 from swarm.plots import plot_run
 from swarm.recording import RecordingError, read_recording, run_events
 from swarm.scenario import Scenario
@@ -134,6 +135,7 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
         diverged, reference_equilibrium(asm.design, asm.graph, asm.targets), asm.design.b,
         None if s.interagent is None else s.interagent.safety_radius,
     )
+    outcome_metrics(asm, np.append(series.t, final_t), np.append(series.x, final_x[None], axis=0), metrics)
     metrics["scenario"] = s.name
     metrics["law"] = s.controller.law
     metrics["plant_report_lateness_ms"] = plant_lateness(truth)

@@ -27,11 +27,16 @@ def _fmt(value: float | None, digits: int) -> str:
 
 
 def markdown_table(rows: list[dict[str, Any]]) -> str:
-    """One line per run: safe, min h, min inter-agent distance, final error, max command speed."""
-    lines = ["| scenario | law | safe | min h | min distance (m) | final error (m) | max command speed (m/s) | infeasible QPs |",
-             "|---|---|---|---|---|---|---|---|"]
+    """One line per run: safe, the formation reached (or who stalled), min h, min inter-agent distance,
+    final error, max command speed."""
+    lines = ["| scenario | law | safe | formation | min h | min distance (m) | final error (m) | max command speed (m/s) "
+             "| infeasible QPs |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         safe = "diverged" if r["diverged"] else ("yes" if r["safe"] else "**no**")
-        lines.append(f"| {r['scenario']} | {r['law']} | {safe} | {_fmt(r['min_h'], 3)} | {_fmt(r['min_interagent_distance'], 2)} "
-                     f"| {r['final_formation_error']:.3g} | {r['max_command_speed']:.3g} | {r['qp_infeasible']} |")
+        stalled = ", ".join(str(s["id"]) for s in r["stalled"])
+        formation = "reached" if r["converged"] else (f"**stalled** ({stalled})" if stalled else "not reached")
+        lines.append(f"| {r['scenario']} | {r['law']} | {safe} | {formation} | {_fmt(r['min_h'], 3)} "
+                     f"| {_fmt(r['min_interagent_distance'], 2)} | {r['final_formation_error']:.3g} "
+                     f"| {r['max_command_speed']:.3g} | {r['qp_infeasible']} |")
     return "\n".join(lines)

@@ -11,6 +11,7 @@ import numpy as np
 from swarm.assembly import Assembly
 from swarm.control.design import reference_equilibrium
 from swarm.metrics import compute_metrics
+from swarm.outcome import outcome_metrics
 from swarm.plots import plot_run
 from swarm.sim.simulator import SimResult, simulate
 
@@ -24,6 +25,8 @@ def metrics_of(asm: Assembly, result: SimResult) -> dict[str, Any]:
         result.diverged, reference_equilibrium(asm.design, asm.graph, asm.targets), asm.design.b,
         None if asm.scenario.interagent is None else asm.scenario.interagent.safety_radius,
     )
+    series = result.series
+    outcome_metrics(asm, np.append(series.t, result.final_t), np.append(series.x, result.final_x[None], axis=0), metrics)
     metrics["commands_clipped"] = sum(c.clipped_commands for c in result.controllers.values())
     metrics["parameter_projections"] = sum(c.projections for c in result.controllers.values())
     links = result.links

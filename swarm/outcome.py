@@ -1,0 +1,113 @@
+"""What became of a flight, per agent and for the swarm: converged, stalled, diverged, and how well it flew.
+
+- **converged**: every agent ends within ``tolerance`` of its target.
+- **stalled**: an agent that ends farther than ``tolerance`` from its target and moved less than
+  :data:`STALL_MOTION` over the last :data:`STALL_WINDOW` of the flight (a stationary point of the
+  filtered dynamics that is not the goal: a deadlock or a blocked passage), with where it stands.
+- **out of bounds**: an agent farther from the origin than the authority radius
+  (:func:`swarm.control.authority.authority_radius`), where the plant's drift beats what the speed
+  limit leaves and it cannot come back, or than the scenario's ``simulation.arena``: the run counts
+  as diverged (and so not safe).
+- **flight quality**: path length over the straight-line distance (``path_ratio``), the time from
+  which the agent stays within ``tolerance`` of its target (``time_to_formation``), and the number of
+  direction reversals - successive :data:`REVERSAL_WINDOW` displacements, each longer than
+  :data:`REVERSAL_MIN`, that point more than 90 degrees apart.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from swarm.assembly import Assembly
+from swarm.metrics import time_within
+
+STALL_WINDOW = 3.0  # s
+STALL_MOTION = 0.1  # m
+REVERSAL_WINDOW = 0.5  # s
+REVERSAL_MIN = 0.05  # m
+DEFAULT_TOLERANCE = 0.1  # m
+
+
+def flight_outcome(t: np.ndarray, x: np.ndarray, targets: np.ndarray, ids: list[int], tolerance: float,
+                   bound: float | None, h: np.ndarray | None = None) -> dict[str, Any]:
+    """Outcome flags and flight quality of one flight.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K,)
+        Sample times (s), increasing, the last one the end of the flight.
+    x : ndarray, shape (K, N, n)
+        Positions at those times (m).
+    targets : ndarray, shape (N, n)
+        Formation targets (m).
+    ids : list of int
+        Agent ids, in the order of the agent axis.
+    tolerance : float
+        Distance to its target within which an agent is in formation (m).
+    bound : float or None
+        Radius (m) about the origin beyond which an agent is lost (the authority radius or the arena,
+        the smaller); None: none.
+    h : ndarray, shape (N, K), optional
+        Each obstacle's barrier value at the agents' last positions: a stalled agent's entry names the
+        nearest obstacle (and the nearest agent) - what it rests against.
+    """
+    error = np.linalg.norm(x - targets, axis=-1)  # (K, N)
+    steps = np.linalg.norm(np.diff(x, axis=0), axis=-1)  # (K-1, N)
+    straight = np.linalg.norm(targets - x[0], axis=-1)
+    recent = t >= t[-1] - STALL_WINDOW
+    moved = np.linalg.norm(x[recent] - x[-1], axis=-1).max(axis=0)
+    radius = np.linalg.norm(x, axis=-1).max(axis=0)
+    stalled = [{"id": i, "at": [float(v) for v in x[-1, a]], "error": float(error[-1, a]), **_blocked_by(a, x[-1], ids, h)}
+               for a, i in enumerate(ids) if error[-1, a] > tolerance and moved[a] < STALL_MOTION]
+    out_of_bounds = [] if bound is None else [i for a, i in enumerate(ids) if radius[a] > bound]
+    return {
+        "converged": bool((error[-1] <= tolerance).all()),
+        "formation_tolerance": tolerance,
+        "stalled": stalled,
+        "out_of_bounds": out_of_bounds,
+        "bound": bound,
+        "path_ratio": {str(i): (float(steps[:, a].sum() / straight[a]) if straight[a] > 1e-6 else None)
+                       for a, i in enumerate(ids)},
+        "time_to_formation": {str(i): time_within(t, error[:, a], tolerance) for a, i in enumerate(ids)},
+        "reversals": {str(i): _reversals(t, x[:, a]) for a, i in enumerate(ids)},
+    }
+
+
+def _blocked_by(a: int, last: np.ndarray, ids: list[int], h: np.ndarray | None) -> dict[str, Any]:
+    """What agent a (row of ``last``, (N, n)) stands against: the obstacle of least h and the nearest agent."""
+    out: dict[str, Any] = {}
+    if h is not None and h.shape[1]:
+        k = int(np.argmin(h[a]))
+        out.update(obstacle=k, h=float(h[a, k]))
+    if len(ids) > 1:
+        distance = np.linalg.norm(last - last[a], axis=-1)
+        distance[a] = np.inf
+        j = int(np.argmin(distance))
+        out.update(agent=ids[j], distance=float(distance[j]))
+    return out
+
+
+def _reversals(t: np.ndarray, x: np.ndarray) -> int:
+    """Turns of more than 90 degrees between successive REVERSAL_WINDOW displacements of one agent, x (K, n)."""
+    marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, REVERSAL_WINDOW))
+    moves = np.diff(x[marks], axis=0)
+    moves = moves[np.linalg.norm(moves, axis=-1) > REVERSAL_MIN]
+    if len(moves) < 2:
+        return 0
+    return int(((moves[1:] * moves[:-1]).sum(axis=-1) < 0.0).sum())
+
+
+def outcome_metrics(asm: Assembly, t: np.ndarray, x: np.ndarray, metrics: dict[str, Any]) -> None:
+    """Add the flight's outcome (:func:`flight_outcome`, with the scenario's tolerance, authority
+    radius and arena) to ``metrics`` (the :func:`swarm.metrics.compute_metrics` dictionary); an agent
+    out of bounds makes the run diverged and not safe. ``t`` (K,) and ``x`` (K, N, n) end at the
+    flight's end."""
+    s = asm.scenario
+    bounds = [r for r in (asm.authority_radius, s.simulation.arena) if r is not None]
+    outcome = flight_outcome(t, x, asm.targets, list(asm.ids), s.simulation.formation_tolerance,
+                             min(bounds) if bounds else None, asm.barriers.value(x[-1]) if len(asm.barriers) else None)
+    metrics.update(outcome)
+    if outcome["out_of_bounds"]:
+        metrics["diverged"], metrics["safe"] = True, False

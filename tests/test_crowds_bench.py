@@ -1,0 +1,102 @@
+"""The crowd scenarios are what the generator promises, and swarm bench crowds and swarm design say what they find."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from swarm.bench.crowds_scenarios import CLEARANCE, MIN_GAP, crowd_scenario
+from swarm.graph import Graph
+
+from conftest import SCENARIOS
+
+pytestmark = pytest.mark.timeout(240)
+
+
+@pytest.mark.parametrize("size", [4, 8, 12, 16])
+def test_generated_scenarios_are_connected_clear_and_within_the_authority_radius(size):
+    from swarm.assembly import assemble
+
+    for index in range(5):
+        s = crowd_scenario(3, size, index)
+        assert s == crowd_scenario(3, size, index)  # the seed fixes it
+        ids = [a.id for a in s.agents]
+        assert Graph.from_edges(ids, s.graph.edges).is_connected()
+        points = np.array([p for a in s.agents for p in (a.x0, a.target)])
+        circles = [(np.array(o.center), o.radius) for o in s.obstacles]
+        assert 2 <= len(circles) <= 5
+        for k, (c, r) in enumerate(circles):
+            assert np.linalg.norm(points - c, axis=1).min() >= r + CLEARANCE
+            for c2, r2 in circles[k + 1:]:
+                assert np.linalg.norm(c - c2) - r - r2 >= MIN_GAP
+        radius = assemble(s).authority_radius
+        assert np.linalg.norm(points, axis=1).max() < radius
+
+
+def test_bench_crowds_prints_each_resolution_beside_the_plain_filter(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "swarm.cli", "bench", "crowds", "--count", "1", "--sizes", "4", "--json"],
+                          capture_output=True, text=True, timeout=200)
+    assert done.returncode == 0, done.stderr
+    fig = json.loads(done.stdout)
+    assert {r["law"] for r in fig["rows"]} == {"pairs", "obstacles", "plain"}
+    assert set(fig["summary"]) == {"4/pairs", "4/obstacles", "4/plain"}
+    for row in fig["rows"]:
+        assert row["safe"] and row["converged"], row
+
+
+def test_swarm_design_names_an_agent_that_starts_outside_the_authority_radius(tmp_path):
+    far = tmp_path / "far.toml"
+    base = (SCENARIOS / "rates" / "ring_50hz.toml").resolve()
+    far.write_text(f'extends = "{base}"\nname = "far"\n\n[[agents]]\nid = 1\nx0 = [-13.0, -1.0]\ntarget = [-2.0, 2.0]\n\n'
+                   '[[agents]]\nid = 2\nx0 = [-8.0, -3.0]\ntarget = [2.0, 2.0]\n\n[[agents]]\nid = 3\nx0 = [-8.0, -6.0]\n'
+                   'target = [2.0, -2.0]\n\n[[agents]]\nid = 4\nx0 = [-10.0, -6.0]\ntarget = [-2.0, -2.0]\n')
+    done = subprocess.run([sys.executable, "-m", "swarm.cli", "design", str(far)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "authority radius: 11.90 m" in done.stdout
+    warnings = [line for line in done.stdout.splitlines() if line.startswith("WARNING")]
+    assert len(warnings) == 1 and "agent 1 starts 13.04 m from the origin" in warnings[0] and "11.90 m" in warnings[0]
+
+
+CROWDS = SCENARIOS / "crowds"
+
+
+def flown(name: str, *overrides: str) -> dict:
+    from swarm.assembly import assemble
+    from swarm.scenario import load_scenario
+    from swarm.sim.run import metrics_of
+    from swarm.sim.simulator import simulate
+
+    asm = assemble(load_scenario(CROWDS / f"{name}.toml", list(overrides)))
+    return metrics_of(asm, simulate(asm))
+
+
+PAIRS = ("filter.resolution.mode=circulation", "filter.resolution.pairs=true")
+
+
+def test_a_tube_against_pair_deadlock_stalls_the_plain_filter_and_circulation_resolves_it():
+    plain = flown("tube_pair_deadlock")
+    assert plain["safe"] and not plain["converged"] and plain["final_formation_error"] > 5.0
+    assert {s["id"] for s in plain["stalled"]} == {1, 2, 3, 4}  # the coupling holds everyone short
+    resolved = flown("tube_pair_deadlock", *PAIRS)
+    assert resolved["safe"] and resolved["converged"] and resolved["stalled"] == []
+    assert resolved["min_h"] > 0.0 and resolved["min_interagent_distance"] > resolved["safety_radius"]
+
+
+def test_a_gap_narrower_than_the_tubes_is_reported_stalled_with_the_obstacles_it_rests_against():
+    m = flown("narrow_gap", *PAIRS)
+    assert m["safe"] and not m["converged"]
+    assert {s["id"] for s in m["stalled"]} == {1, 2}
+    for s in m["stalled"]:
+        assert s["obstacle"] in (0, 1) and s["h"] < 1.0 and s["at"][0] < -2.0  # in the gap's mouth, on a tube
+
+
+def test_an_outward_pull_beyond_the_authority_radius_is_warned_of_and_reported_diverged():
+    done = subprocess.run([sys.executable, "-m", "swarm.cli", "design", str(CROWDS / "outward_pull.toml")],
+                          capture_output=True, text=True, timeout=60)
+    assert "WARNING: agent 4 has its target 12.66 m from the origin, outside the authority radius 11.90 m" in done.stdout
+    m = flown("outward_pull")
+    assert m["diverged"] and not m["safe"] and 4 in m["out_of_bounds"] and m["bound"] == pytest.approx(11.9)
+    faster = flown("outward_pull", "limits.speed=10")
+    assert faster["safe"] and faster["converged"] and faster["bound"] == pytest.approx(25.9)
