@@ -34,7 +34,8 @@ def main(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: server.stop.set())
     signal.signal(signal.SIGINT, lambda *_: server.stop.set())
     what = f"{asm.scenario.vehicles.default_autopilot()} emulation" if flown else args.clock
-    print(f"plant serving {len(ports)} vehicles on udp 127.0.0.1:{ports[0]}..{ports[-1]} ({what})", flush=True)
+    listed = ", ".join(str(port) for port in ports)
+    print(f"plant serving {len(ports)} vehicles on udp 127.0.0.1, ports {listed} ({what})", flush=True)
     try:
         if isinstance(server, EmulatedVehicleServer):
             server.run()

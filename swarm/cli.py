@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
@@ -223,6 +224,7 @@ def _add_node_args(p: argparse.ArgumentParser, scenario: bool = True, session: b
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="swarm", description="Safe and stable formation control for vehicle swarms.")
+    parser.add_argument("--version", action="version", version=f"zenoh-swarm {version('zenoh-swarm')}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("sim", help="single-process simulation of a scenario")

@@ -5,6 +5,7 @@ Every error names the key (dotted path, array elements as ``[k]``) and the reaso
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
@@ -434,10 +435,24 @@ def _cross_problems(s: Scenario) -> list[str]:
     return out
 
 
-def _format_validation(err: ValidationError) -> list[str]:
+def _known_keys() -> set[str]:
+    """Every key name of every table of the scenario format (the strict models and their subclasses)."""
+    keys: set[str] = set()
+    models = list(_Strict.__subclasses__())
+    while models:
+        model = models.pop()
+        keys.update(model.model_fields)
+        models.extend(model.__subclasses__())
+    return keys
+
+
+def _format_validation(err: ValidationError, overrides: dict[str, str] | None = None) -> list[str]:
+    """One line per problem: ``key: what is wrong``, a misspelled key with the nearest known ones, a
+    key set by ``--set`` with the assignment (``overrides``: dotted path -> ``KEY=VALUE``)."""
     lines = []
+    overrides = overrides or {}
     for e in err.errors():
-        loc = ""
+        loc, dotted = "", []
         for part in e["loc"]:
             if isinstance(part, int):
                 loc += f"[{part}]"
@@ -445,7 +460,15 @@ def _format_validation(err: ValidationError) -> list[str]:
                 continue
             else:
                 loc += ("." if loc else "") + str(part)
+            if part not in ("circle", "halfplane", "ellipse", "schedule", "eta_bar"):
+                dotted.append(str(part))
         msg = str(e["msg"]).removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden" and dotted:
+            near = difflib.get_close_matches(dotted[-1], sorted(_known_keys() - {dotted[-1]}), n=1, cutoff=0.75)
+            msg += f" (did you mean {near[0]}?)" if near else ""
+        origin = overrides.get(".".join(dotted))
+        if origin is not None:
+            msg += f" (from --set {origin})"
         if not loc:
             lines.extend(msg.splitlines())
         else:
@@ -453,12 +476,14 @@ def _format_validation(err: ValidationError) -> list[str]:
     return lines
 
 
-def parse_scenario(doc: dict[str, Any], source: str = "<scenario>") -> Scenario:
-    """Validate a scenario document (already parsed TOML)."""
+def parse_scenario(doc: dict[str, Any], source: str = "<scenario>", overrides: dict[str, str] | None = None) -> Scenario:
+    """Validate a scenario document (already parsed TOML); ``overrides`` (dotted path -> the
+    ``KEY=VALUE`` that set it) let a problem say it came from ``--set``."""
     try:
         return Scenario.model_validate(doc)
     except ValidationError as err:
-        raise ScenarioError(f"{source}: invalid scenario:\n" + "\n".join("  " + x for x in _format_validation(err))) from None
+        lines = _format_validation(err, overrides)
+        raise ScenarioError(f"{source}: invalid scenario:\n" + "\n".join("  " + x for x in lines)) from None
 
 
 def merge_documents(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -475,6 +500,9 @@ def _read_document(path: Path, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
         doc = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise ScenarioError(f"{path}: no such scenario file" + (f" (extended by {seen[-1]})" if seen else "")) from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: a directory, not a scenario file (a .toml file, e.g. "
+                            f"deploy/scenarios/paper/ring_adaptive_filter.toml)") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
     base = doc.pop("extends", None)
@@ -513,4 +541,5 @@ def load_scenario(path: str | Path, overrides: list[str] | tuple[str, ...] = ())
             apply_override(doc, item)
     except OverrideError as err:
         raise ScenarioError(f"{path}: {err}") from None
-    return parse_scenario(doc, str(path))
+    origins = {item.split("=", 1)[0].strip(): item for item in overrides}
+    return parse_scenario(doc, str(path), origins)

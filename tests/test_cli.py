@@ -114,3 +114,14 @@ def test_report_of_a_recording_it_cannot_read_exits_2_naming_why(tmp_path: Path)
         proc = swarm("report", str(tmp_path))
         assert proc.returncode == 2 and expected in proc.stderr, proc.stderr
         assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.timeout(60)
+def test_version_and_a_wrong_path_get_a_line_not_a_traceback(tmp_path: Path):
+    proc = swarm("--version")
+    assert proc.returncode == 0 and proc.stdout.startswith("zenoh-swarm ")
+    for args, says in ((("report", str(tmp_path / "missing")), "no such directory"),
+                       (("report", str(tmp_path)), "not the directory of a swarm run (no scenario.json)"),
+                       (("sim", str(tmp_path)), "a directory, not a scenario file")):
+        proc = swarm(*args)
+        assert proc.returncode == 2 and says in proc.stderr and "Traceback" not in proc.stderr, proc.stderr

@@ -59,6 +59,7 @@ def errors_for(doc_changes: dict, overrides=()) -> str:
         ({"simulation.dt": 0.01}, "simulation.dt: Input should be less than or equal to 0.001"),
         ({"reference": None}, "reference: Field required"),
         ({"filter.unknown": 1}, "filter.unknown: Extra inputs are not permitted"),
+        ({"filter.alpha": 1.0}, "filter.alpha: Extra inputs are not permitted (did you mean alpha0?)"),
         ({"obstacles.0.radius": 0.0}, "obstacles[0].radius: Input should be greater than 0"),
         ({"controller.law": "default"}, "adaptation.Gamma4: required"),
         ({"adaptation.Gamma1": [[1.0, 2.0], [0.0, 1.0]]}, "adaptation.Gamma1: must be symmetric"),
@@ -66,6 +67,13 @@ def errors_for(doc_changes: dict, overrides=()) -> str:
 )
 def test_errors_name_key_and_reason(change, expected):
     assert expected in errors_for(change)
+
+
+def test_a_problem_set_by_set_says_so_and_a_directory_is_not_a_scenario(tmp_path: Path):
+    with pytest.raises(ScenarioError, match=r"filter\.alpha0: Input should be greater than 0 \(from --set filter\.alpha0=-1\)"):
+        load_scenario(BASE, ["filter.alpha0=-1"])
+    with pytest.raises(ScenarioError, match="a directory, not a scenario file"):
+        load_scenario(tmp_path)
 
 
 def test_file_level_errors(tmp_path: Path):

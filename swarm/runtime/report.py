@@ -28,8 +28,18 @@ from swarm.wire import (SCHEMA_VERSION, Rejected, agent_of_key, decode_denial, d
 
 
 def load_run_scenario(run_dir: Path) -> Scenario:
-    """The scenario a run was made with."""
-    return Scenario.model_validate_json((run_dir / "scenario.json").read_text())
+    """The scenario a run was made with.
+
+    Raises
+    ------
+    RecordingError
+        ``run_dir`` is not the directory of a ``swarm run`` (it has no ``scenario.json``).
+    """
+    try:
+        return Scenario.model_validate_json((run_dir / "scenario.json").read_text())
+    except (FileNotFoundError, NotADirectoryError):
+        what = "no such directory" if not run_dir.exists() else "not the directory of a swarm run (no scenario.json)"
+        raise RecordingError(f"{run_dir}: {what}") from None
 
 
 def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[int, dict[str, Any]]]:
