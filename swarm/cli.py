@@ -217,7 +217,9 @@ def _add_node_args(p: argparse.ArgumentParser, scenario: bool = True, session: b
         p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
         p.add_argument("--clock", choices=["lockstep", "wallclock"], default="lockstep")
     if session:
-        p.add_argument("--swarm", default="default", help="swarm name in every key (swarm/<name>/...)")
+        p.add_argument("--swarm", default="default",
+                       help="swarm name in every key (swarm/<name>/...): for swarm run, the scenario's name with / "
+                            "replaced by _ (it prints it)")
         add_session_args(p)
 
 

@@ -125,3 +125,15 @@ def test_version_and_a_wrong_path_get_a_line_not_a_traceback(tmp_path: Path):
                        (("sim", str(tmp_path)), "a directory, not a scenario file")):
         proc = swarm(*args)
         assert proc.returncode == 2 and says in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+@pytest.mark.timeout(60)
+def test_monitor_against_a_dead_endpoint_says_so_and_fails():
+    import socket
+
+    from swarm.runtime.ports import free_port
+
+    endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    proc = swarm("monitor", "--swarm", "nobody", "--connect", endpoint, "--seconds", "5", timeout=40)
+    assert proc.returncode == 1, proc.stderr
+    assert f"reached no router or peer at {endpoint}" in proc.stderr and "agents" not in proc.stdout

@@ -7,12 +7,19 @@ phase (``lost``, ``holding`` and ``failed`` with their reason), and how many mes
 read (by reason). What the swarm turns away raises an ``ALARM`` line as it happens: a message an
 agent or the gateway rejected (a forgery, a replay, a stranger's datagram: a healthy swarm rejects
 nothing), and what the router's access control denied (``swarm run --secure``).
+
+On a terminal the table is redrawn in place; otherwise (a pipe, a log, CI) it is printed a block a
+second. An agent not heard from for :data:`SILENT_S` is marked silent, not shown as it last was.
+The swarm's name (``--swarm``) is the scenario's name with ``/`` replaced by ``_``, as ``swarm run``
+prints it. A monitor that reaches neither a router nor a peer within :data:`CONNECT_S` says so and
+exits 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import threading
 import time
 from collections import Counter, deque
@@ -27,6 +34,19 @@ from swarm.wire import (DenialMsg, Rejected, VehicleStatusMsg, agent_of_key, ala
                         decode_status, gateway_stats_key, observe_state, vehicle_of_key)
 
 STATUS = {-1: "off", 0: "inactive", 1: "solved", 2: "INFEASIBLE"}
+SILENT_S = 3.0  # s without an agent's state before it is shown as silent
+CONNECT_S = 3.0  # s to reach a router or a peer
+REDRAW = "\x1b[H\x1b[J"  # cursor home, clear to the end: the table in place on a terminal
+
+
+def reached(session: zenoh.Session, within: float) -> bool:
+    """Whether the session is connected to a router or a peer within ``within`` seconds."""
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        if list(session.info.routers_zid()) or list(session.info.peers_zid()):
+            return True
+        time.sleep(0.05)
+    return False
 
 
 def _vector(v: np.ndarray) -> str:
@@ -61,6 +81,7 @@ def main(args: argparse.Namespace) -> int:
     shown: dict[str, dict[str, int]] = {}
     denials: deque[DenialMsg] = deque()  # the router's alarms not yet shown
     rejected: Counter[str] = Counter()
+    heard: dict[tuple[int, int], float] = {}  # (table, id) -> when its newest sample came
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -74,6 +95,7 @@ def main(args: argparse.Namespace) -> int:
                 return
             try:
                 into[sender] = decode(bytes(sample.payload), sender)
+                heard[(id(into), sender)] = time.monotonic()
             except Rejected as err:  # not shown, counted
                 rejected[err.reason] += 1
         return on_sample
@@ -85,7 +107,13 @@ def main(args: argparse.Namespace) -> int:
             rejected[err.reason] += 1
 
     end = None if args.seconds is None else time.monotonic() + args.seconds
+    redraw = sys.stdout.isatty()
     with open_session(config_from_args(args)) as session:
+        if not reached(session, CONNECT_S):
+            where = ", ".join(args.connect) if args.connect else "the configured router"
+            print(f"swarm monitor: reached no router or peer at {where} within {CONNECT_S:g} s: nothing to monitor",
+                  file=sys.stderr, flush=True)
+            return 1
         subs = [session.declare_subscriber(f"swarm/{args.swarm}/agent/*/state",
                                            keep(lambda key: agent_of_key(key, "state"), observe_state, latest)),
                 session.declare_subscriber(f"swarm/{args.swarm}/vehicle/*/status",
@@ -102,9 +130,15 @@ def main(args: argparse.Namespace) -> int:
                          **({"gateway": gateway_rejected[0]} if 0 in gateway_rejected else {})}
                 for line in alarms(nodes, shown, taken):
                     print(line, flush=True)
-                print(f"{len(latest)} agents" + (f", unreadable {dict(rejected)}" if rejected else ""))
+                now = time.monotonic()
+                silent = {i for i in latest if now - heard.get((id(latest), i), now) > SILENT_S}
+                print((REDRAW if redraw else "") + f"swarm {args.swarm}: {len(latest) - len(silent)} agents"
+                      + (f", {len(silent)} silent" if silent else "") + (f", unreadable {dict(rejected)}" if rejected else ""))
                 for agent in sorted(latest):
                     k, t, x, z, status = latest[agent]
+                    if agent in silent:
+                        print(f"  agent {agent:>3}  silent for {now - heard[(id(latest), agent)]:.0f} s (last tick {k})")
+                        continue
                     print(f"  agent {agent:>3}  tick {k}  t {t:8.2f} s  x [{_vector(x)}]  z [{_vector(z)}]  "
                           f"filter {STATUS[status]}", flush=True)
                 for vehicle in sorted(phases):
