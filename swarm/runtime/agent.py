@@ -469,6 +469,8 @@ def main(args: argparse.Namespace) -> int:
                 node.query_live_faults()
             node.warm_up()
             node.announce()
+            print(f"swarm agent {args.id}: ready ({args.clock}), neighbours {', '.join(map(str, node.neighbours)) or 'none'}",
+                  flush=True)
             (node.run_lockstep if args.clock == "lockstep" else node.run_wallclock)()
         except Interrupted:
             pass
@@ -478,5 +480,9 @@ def main(args: argparse.Namespace) -> int:
         finally:
             ignore_stop_signals()
             node.close()
+            counts = node.stats()
+            print(f"swarm agent {args.id}: {counts['ticks']} ticks, {counts['missed_ticks']} missed, "
+                  f"{counts['gap_ticks']} in gaps, rejected {counts['messages_rejected'] or 'nothing'}, "
+                  f"{counts['qp_infeasible']} infeasible QPs", flush=True)
             time.sleep(0.05)
     return code
