@@ -55,11 +55,14 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"swarm sim: WARNING: {line}", file=sys.stderr)
     out = args.out or Path("runs") / asm.scenario.name.replace("/", "_")
 
-    def progress(t: float, x: np.ndarray) -> None:
+    def progress(t: float, x: np.ndarray, min_h: np.ndarray) -> None:
         err = float(np.linalg.norm(x - asm.targets, axis=-1).max())
         h = asm.barriers.value(x)
-        hmin = f"{float(h.min()):8.4f}" if h.size else "     n/a"
-        print(f"  t = {t:6.1f} s   formation error {err:8.4f} m   min h {hmin}", flush=True)
+        clearance = ""
+        if h.size:  # the agent nearest an obstacle now, and the lowest h of the run so far (every plant step)
+            nearest = int(np.argmin(h.min(axis=-1)))
+            clearance = f"   min h {float(h.min()):8.4f} (agent {asm.ids[nearest]}), lowest so far {float(min_h.min()):.4f}"
+        print(f"  t = {t:6.1f} s   formation error {err:8.4f} m{clearance}", flush=True)
 
     if not args.quiet:
         print(f"simulating {asm.scenario.name} ({len(asm.ids)} agents, law {asm.scenario.controller.law}, "

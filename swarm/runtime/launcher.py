@@ -93,10 +93,15 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
         return "  waiting for telemetry" + _phases(rec, asm.ids, swarm)
     t = max(m.t for m in xs.values())
     err = max(float(np.linalg.norm(m.x - asm.targets[asm.ids.index(i)])) for i, m in xs.items())
-    hs = " ".join(f"{i}:{float(asm.barriers.value(m.x).min()):.3f}" for i, m in xs.items()) if len(asm.barriers) else "-"
     rates = {k: (rec.counts[k] - last_counts.get(k, 0)) / max(elapsed, 1e-9) for k in ("state", "cmd", "telemetry")}
     last_counts.update(rec.counts)
-    return (f"  t = {t:7.2f} s  error {err:8.4f} m  min h {hs}  msgs/s state {rates['state']:.0f} "
+    clearance = ""
+    if len(asm.barriers):  # the nearest vehicle to an obstacle now, and the lowest h seen in these reports
+        h_now = {i: float(asm.barriers.value(m.x).min()) for i, m in xs.items()}
+        nearest = min(h_now, key=h_now.__getitem__)
+        last_counts["lowest h"] = min(last_counts.get("lowest h", np.inf), h_now[nearest])
+        clearance = f"  min h {h_now[nearest]:.3f} (vehicle {nearest}), lowest so far {last_counts['lowest h']:.3f}"
+    return (f"  t {t:7.2f} s  formation error {err:8.4f} m{clearance}  messages/s: state {rates['state']:.0f} "
             f"cmd {rates['cmd']:.0f} telemetry {rates['telemetry']:.0f}")
 
 

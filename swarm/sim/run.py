@@ -38,7 +38,7 @@ def metrics_of(asm: Assembly, result: SimResult) -> dict[str, Any]:
     return metrics
 
 
-def run_simulation(asm: Assembly, out_dir: Path, progress: Callable[[float, np.ndarray], None] | None = None,
+def run_simulation(asm: Assembly, out_dir: Path, progress: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
                    plots: bool = True) -> dict[str, Any]:
     """Simulate and write every artefact into ``out_dir`` (created if needed); returns the metrics."""
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -58,14 +58,15 @@ class SimResult:
     wall_s: float
 
 
-def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None = None) -> SimResult:
+def simulate(asm: Assembly, progress: Callable[[float, np.ndarray, np.ndarray], None] | None = None) -> SimResult:
     """Run the scenario to its duration (or until the state diverges).
 
     Parameters
     ----------
     asm : Assembly
     progress : callable, optional
-        Called as ``progress(t, x)`` once per simulated second.
+        Called as ``progress(t, x, min_h)`` once per simulated second, with the agents' states x (N, n)
+        and ``min_h``, each agent's lowest barrier value so far over every plant step (N, L).
     """
     s = asm.scenario
     period, dt = s.control_period, s.simulation.dt
@@ -115,7 +116,7 @@ def simulate(asm: Assembly, progress: Callable[[float, np.ndarray], None] | None
             diverged = True
             break
         if progress is not None and t >= next_report:
-            progress(t, x)
+            progress(t, x, monitor.min_h)
             next_report += 1.0
     wall = time.perf_counter() - start
     return SimResult(series.truncated(k + 1), x, t, monitor, diverged, controllers, network.counters, wall)
