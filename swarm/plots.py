@@ -43,12 +43,17 @@ def plot_trajectories(series: TimeSeries, field: BarrierField, edges: list[tuple
         ax.plot(series.z[:, a, 0], series.z[:, a, 1], color=col, ls="--", lw=0.8)
         ax.plot(*series.x[0, a, :2], "o", color=col)
         ax.plot(*series.targets[a, :2], "x", color=col, ms=10, mew=2)
-    for i, j in edges:
-        if i in index and j in index:
-            p, q = series.x[-1, index[i], :2], series.x[-1, index[j], :2]
-            ax.plot([p[0], q[0]], [p[1], q[1]], color="0.6", lw=0.6, zorder=0)
+    drawn = [(i, j) for i, j in edges if i in index and j in index]
+    for k, (i, j) in enumerate(drawn):
+        p, q = series.x[-1, index[i], :2], series.x[-1, index[j], :2]
+        ax.plot([p[0], q[0]], [p[1], q[1]], color="0.6", lw=0.6, zorder=0, label="graph edge (at the end)" if k == 0 else None)
     span = float(np.ptp(series.x[..., :2])) + 1.0
+    ax.margins(0.08)
+    xlim, ylim = ax.get_xlim(), ax.get_ylim()
     _draw_obstacles(ax, field, span)
+    if any(isinstance(group, HalfPlanes) for group in field.groups):  # a half-plane's boundary must not widen the view
+        ax.set_xlim(xlim)
+        ax.set_ylim(ylim)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x_1 (m)")
     ax.set_ylabel("x_2 (m)")
@@ -78,21 +83,29 @@ def plot_barriers(series: TimeSeries, path: Path, title: str) -> None:
             ax.plot(series.t, series.h[:, a, :].min(axis=1), label=f"agent {i}")
         ax.set_yscale("symlog", linthresh=0.1)
         ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no obstacles in this scenario", transform=ax.transAxes, ha="center", va="center")
     ax.axhline(0.0, color="k", lw=1)
-    _finish_time_plot(fig, ax, path, title, "min_l h_l(x_i)")
+    _finish_time_plot(fig, ax, path, title, "min_l h_l(x_i) (m², or m in distance form)")
 
 
-def plot_formation_error(series: TimeSeries, path: Path, title: str) -> None:
-    """max_i ||x_i - x*_i|| over time, log scale."""
+PAPER_LAW_NOTE = "the paper's law settles at its reference model's equilibrium, not at x* (README, the control law)"
+
+
+def plot_formation_error(series: TimeSeries, path: Path, title: str, law: str = "default") -> None:
+    """max_i ||x_i - x*_i|| over time, log scale; with the paper's law, a note that it plateaus."""
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.semilogy(series.t, np.maximum(series.formation_error(), 1e-6))
+    if law == "paper":
+        ax.text(0.98, 0.95, PAPER_LAW_NOTE, transform=ax.transAxes, ha="right", va="top", fontsize=8)
     _finish_time_plot(fig, ax, path, title, "max_i ||x_i - x*_i|| (m)")
 
 
-def plot_run(series: TimeSeries, field: BarrierField, edges: list[tuple[int, int]], out_dir: Path, title: str) -> list[Path]:
+def plot_run(series: TimeSeries, field: BarrierField, edges: list[tuple[int, int]], out_dir: Path, title: str,
+             law: str = "default") -> list[Path]:
     """All three plots into ``out_dir``; returns their paths."""
     paths = [out_dir / "trajectories.png", out_dir / "barrier.png", out_dir / "formation_error.png"]
     plot_trajectories(series, field, edges, paths[0], title)
     plot_barriers(series, paths[1], title)
-    plot_formation_error(series, paths[2], title)
+    plot_formation_error(series, paths[2], title, law)
     return paths

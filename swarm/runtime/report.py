@@ -230,5 +230,5 @@ def write_report(run_dir: Path, plots: bool = True) -> dict[str, Any]:
     metrics, series = run_metrics(asm, run_dir)
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if plots and len(series.t):
-        plot_run(series, asm.barriers, list(asm.graph.edges), run_dir, asm.scenario.name)
+        plot_run(series, asm.barriers, list(asm.graph.edges), run_dir, asm.scenario.name, asm.scenario.controller.law)
     return metrics

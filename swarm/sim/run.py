@@ -47,5 +47,5 @@ def run_simulation(asm: Assembly, out_dir: Path, progress: Callable[[float, np.n
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     result.series.save(out_dir / "timeseries.npz")
     if plots:
-        plot_run(result.series, asm.barriers, list(asm.graph.edges), out_dir, asm.scenario.name)
+        plot_run(result.series, asm.barriers, list(asm.graph.edges), out_dir, asm.scenario.name, asm.scenario.controller.law)
     return metrics
