@@ -96,7 +96,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
         print(f"{name}(0) =\n{np.array2string(t0, precision=4)}\n{name}* (true plant) =\n{np.array2string(ts, precision=4)}")
     asm = assemble(s)
     radius = asm.authority_radius
-    print("authority radius: " + ("none (no drift the speed limit must beat)" if radius is None else
+    why_none = "no speed limit" if s.limits.speed is None else "no drift the speed limit must beat"
+    print("authority radius: " + (f"none ({why_none})" if radius is None else
                                   f"{radius:.2f} m (docs/crowds.md): starts, targets and obstacle transits within it"))
     for line in authority_warnings(asm):
         print(f"WARNING: {line}")
