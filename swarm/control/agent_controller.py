@@ -314,9 +314,10 @@ class AgentController:
         return within and not self.rejoining
 
     def _motion(self, z: np.ndarray, drift0: np.ndarray, z_free: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """What the barrier conditions constrain: (free, motion_map, scale) with the motion free -
-        motion_map Delta - z' (continuous; ``drift0`` is z' at Delta = 0, scale 1) or the held step
-        z_{k+1} - z (sampled; ``z_free`` is z_{k+1} at Delta = 0, scale the period)."""
+        """What the barrier conditions constrain, as (free, motion_map, scale): the motion is
+        free - motion_map Delta, which is z' for the continuous condition (free = ``drift0``, z' at
+        Delta = 0; scale 1) and the held step z_{k+1} - z for the sampled one (free = ``z_free`` - z;
+        scale the period)."""
         ref = self.settings.reference
         if self.settings.constraint == "sampled":
             return z_free - z, ref.step_map, ref.period
@@ -324,8 +325,8 @@ class AgentController:
 
     def _circulated(self, delta_star: np.ndarray, z: np.ndarray, h_z: np.ndarray,
                     motion: tuple[np.ndarray, np.ndarray, float], sensed: SensedAgents | None) -> np.ndarray:
-        """Delta* whose motion is turned to the agent's right at every obstacle and sensed agent
-        within reach (:func:`swarm.control.circulation.circulate`)."""
+        """Delta* whose motion is turned to the agent's right at every obstacle (and, with
+        ``circulation.pairs``, every sensed agent) within reach (:func:`swarm.control.circulation.circulate`)."""
         s = self.settings
         assert s.circulation is not None
         free, motion_map, scale = motion
