@@ -41,7 +41,7 @@ def fly(job: tuple[int, int, int, str]) -> dict[str, Any]:
     asm = assemble(scenario)
     start = time.perf_counter()
     m = metrics_of(asm, simulate(asm))
-    formation = [v for v in m["time_to_formation"].values()]
+    formation = list(m["time_to_formation"].values())
     ratios = [v for v in m["path_ratio"].values() if v is not None]
     return {"seed": seed, "size": size, "index": index, "law": law, "name": scenario.name,
             "safe": m["safe"], "converged": m["converged"], "stalled": [s["id"] for s in m["stalled"]],

@@ -87,7 +87,10 @@ def _latest_telemetry(rec: Recorder, scenario: Scenario, ids: tuple[int, ...], s
     return xs
 
 
-def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, elapsed: float) -> str:
+def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: dict, lowest_h: list[float],
+              elapsed: float) -> str:
+    """One progress line; ``last_counts`` (message counts at the previous line) and ``lowest_h`` (one
+    value: the lowest h of the lines so far) are updated."""
     xs = _latest_telemetry(rec, scenario, asm.ids, swarm)
     if not xs:
         return "  waiting for telemetry" + _phases(rec, asm.ids, swarm)
@@ -96,11 +99,12 @@ def _progress(rec: Recorder, scenario: Scenario, asm, swarm: str, last_counts: d
     rates = {k: (rec.counts[k] - last_counts.get(k, 0)) / max(elapsed, 1e-9) for k in ("state", "cmd", "telemetry")}
     last_counts.update(rec.counts)
     clearance = ""
-    if len(asm.barriers):  # the nearest vehicle to an obstacle now, and the lowest h seen in these reports
+    if len(asm.barriers):  # the vehicle nearest an obstacle now, and the lowest h of these once-a-second samples
+        # (the plant's minimum over every step is in the run's report)
         h_now = {i: float(asm.barriers.value(m.x).min()) for i, m in xs.items()}
         nearest = min(h_now, key=h_now.__getitem__)
-        last_counts["lowest h"] = min(last_counts.get("lowest h", np.inf), h_now[nearest])
-        clearance = f"  min h {h_now[nearest]:.3f} (vehicle {nearest}), lowest so far {last_counts['lowest h']:.3f}"
+        lowest_h[0] = min(lowest_h[0], h_now[nearest])
+        clearance = f"  min h {h_now[nearest]:.3f} (vehicle {nearest}), lowest sampled {lowest_h[0]:.3f}"
     return (f"  t {t:7.2f} s  formation error {err:8.4f} m{clearance}  messages/s: state {rates['state']:.0f} "
             f"cmd {rates['cmd']:.0f} telemetry {rates['telemetry']:.0f}")
 
@@ -305,6 +309,7 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
     ended. A dead process is restarted as ``scenario.supervision`` says (:func:`_refusal`); the
     scenario's faults and those ``swarm fault`` asks for (``live``) are carried out at their flight time."""
     last_counts: dict = {}
+    lowest_h = [np.inf]
     last_print = time.monotonic()
     last_change, last_total = time.monotonic(), 0
     supervision = scenario.supervision
@@ -360,5 +365,5 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
             if every_second is not None:
                 every_second({c.name: c.proc.pid for c in launch.children})
             if not quiet:
-                print(_progress(rec, scenario, asm, swarm, last_counts, now - last_print), flush=True)
+                print(_progress(rec, scenario, asm, swarm, last_counts, lowest_h, now - last_print), flush=True)
             last_print = now

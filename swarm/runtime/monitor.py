@@ -81,13 +81,15 @@ def main(args: argparse.Namespace) -> int:
     shown: dict[str, dict[str, int]] = {}
     denials: deque[DenialMsg] = deque()  # the router's alarms not yet shown
     rejected: Counter[str] = Counter()
-    heard: dict[tuple[int, int], float] = {}  # (table, id) -> when its newest sample came
+    state_heard: dict[int, float] = {}  # agent id -> when its newest state came
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
 
-    def keep(key_id: Callable[[str], int | None], decode: Callable[[bytes, int], Any], into: dict[int, Any]):
-        """A callback that stores each valid sample by the id in its key; the rest are counted."""
+    def keep(key_id: Callable[[str], int | None], decode: Callable[[bytes, int], Any], into: dict[int, Any],
+             heard: dict[int, float] | None = None):
+        """A callback that stores each valid sample by the id in its key (and, in ``heard``, when it
+        came); the rest are counted."""
         def on_sample(sample: zenoh.Sample) -> None:
             sender = key_id(str(sample.key_expr))
             if sender is None:
@@ -95,7 +97,8 @@ def main(args: argparse.Namespace) -> int:
                 return
             try:
                 into[sender] = decode(bytes(sample.payload), sender)
-                heard[(id(into), sender)] = time.monotonic()
+                if heard is not None:
+                    heard[sender] = time.monotonic()
             except Rejected as err:  # not shown, counted
                 rejected[err.reason] += 1
         return on_sample
@@ -115,7 +118,7 @@ def main(args: argparse.Namespace) -> int:
                   file=sys.stderr, flush=True)
             return 1
         subs = [session.declare_subscriber(f"swarm/{args.swarm}/agent/*/state",
-                                           keep(lambda key: agent_of_key(key, "state"), observe_state, latest)),
+                                           keep(lambda key: agent_of_key(key, "state"), observe_state, latest, state_heard)),
                 session.declare_subscriber(f"swarm/{args.swarm}/vehicle/*/status",
                                            keep(lambda key: vehicle_of_key(key, "status"), decode_status, phases)),
                 session.declare_subscriber(f"swarm/{args.swarm}/agent/*/stats",
@@ -131,13 +134,13 @@ def main(args: argparse.Namespace) -> int:
                 for line in alarms(nodes, shown, taken):
                     print(line, flush=True)
                 now = time.monotonic()
-                silent = {i for i in latest if now - heard.get((id(latest), i), now) > SILENT_S}
+                silent = {i for i in latest if now - state_heard.get(i, now) > SILENT_S}
                 print((REDRAW if redraw else "") + f"swarm {args.swarm}: {len(latest) - len(silent)} agents"
                       + (f", {len(silent)} silent" if silent else "") + (f", unreadable {dict(rejected)}" if rejected else ""))
                 for agent in sorted(latest):
                     k, t, x, z, status = latest[agent]
                     if agent in silent:
-                        print(f"  agent {agent:>3}  silent for {now - heard[(id(latest), agent)]:.0f} s (last tick {k})")
+                        print(f"  agent {agent:>3}  silent for {now - state_heard[agent]:.0f} s (last tick {k})")
                         continue
                     print(f"  agent {agent:>3}  tick {k}  t {t:8.2f} s  x [{_vector(x)}]  z [{_vector(z)}]  "
                           f"filter {STATUS[status]}", flush=True)
