@@ -42,10 +42,11 @@ def lab():
         lab.close()
 
 
-def both(flag: str, address: str, port: int) -> list[str]:
-    """``flag`` with a TCP and a UDP endpoint of ``address``: the data goes over UDP, where a lost
-    packet is a lost message (over TCP it holds up every later one until it is sent again)."""
-    return [flag, f"tcp/{address}:{port}", flag, f"udp/{address}:{port}"]
+def endpoint(flag: str, address: str, port: int) -> list[str]:
+    """``flag`` with the mixed-reliability UDP endpoint of ``address``: one QUIC connection per pair of
+    nodes, with a reliable stream for declarations and datagrams for the data (a lost datagram is one
+    lost message; over TCP it holds up every later one until it is sent again) - docs/faults.md."""
+    return [flag, f"udp/{address}:{port}?rel=1;mixed_rel=1"]
 
 
 ROUTER_PORT, GATEWAY_PORT, AGENT_PORT = 7447, 7450, 7460
@@ -54,20 +55,20 @@ RING = {1: (2, 4), 2: (1, 3), 3: (2, 4), 4: (3, 1)}
 
 def start_swarm(lab: Lab, nodes, out: Path) -> subprocess.Popen:
     """Router, plant and gateway on ``ground``, agent i on ``agent<i>``, peers over the bridge, in wall
-    clock, each node on TCP and UDP at a fixed port, each agent connected to the router, the gateway
-    and its neighbours (a gossiped link is tried once; these are retried until up - docs/faults.md);
-    the plant's process (it ends the flight)."""
+    clock, each node on a mixed-reliability UDP endpoint at a fixed port, each agent connected to the
+    router, the gateway and its neighbours (a gossiped link is tried once; these are retried until up -
+    docs/faults.md); the plant's process (it ends the flight)."""
     ground = lab.addresses["ground"]
     common = ["--scenario", str(LOSSY), "--clock", "wallclock"]
-    zenoh = ["--swarm", "netns", *both("--connect", ground, ROUTER_PORT)]
-    nodes("router", *both("--listen", ground, ROUTER_PORT), prefix=lab.prefix("ground"))
+    zenoh = ["--swarm", "netns", *endpoint("--connect", ground, ROUTER_PORT)]
+    nodes("router", *endpoint("--listen", ground, ROUTER_PORT), prefix=lab.prefix("ground"))
     time.sleep(1.5)
     plant = nodes("plant", *common, "--ports", PORTS, "--out", str(out), prefix=lab.prefix("ground"))
-    nodes("gateway", *common, *zenoh, "--ports", PORTS, *both("--listen", ground, GATEWAY_PORT), prefix=lab.prefix("ground"))
+    nodes("gateway", *common, *zenoh, "--ports", PORTS, *endpoint("--listen", ground, GATEWAY_PORT), prefix=lab.prefix("ground"))
     for i in AGENTS:
-        peers = [arg for j in RING[i] for arg in both("--connect", lab.addresses[f"agent{j}"], AGENT_PORT)]
-        nodes("agent", *common, *zenoh, *both("--connect", ground, GATEWAY_PORT), *peers, "--id", str(i),
-              *both("--listen", lab.addresses[f"agent{i}"], AGENT_PORT), prefix=lab.prefix(f"agent{i}"))
+        peers = [arg for j in RING[i] for arg in endpoint("--connect", lab.addresses[f"agent{j}"], AGENT_PORT)]
+        nodes("agent", *common, *zenoh, *endpoint("--connect", ground, GATEWAY_PORT), *peers, "--id", str(i),
+              *endpoint("--listen", lab.addresses[f"agent{i}"], AGENT_PORT), prefix=lab.prefix(f"agent{i}"))
     return plant
 
 
@@ -81,16 +82,21 @@ def wait_for_flight(out: Path, after: float) -> None:
     time.sleep(after)
 
 
+def logs(out: Path) -> str:
+    """The end of every node's log (what each counted), for a failure's message."""
+    return "\n".join(f"{f.name}: {f.read_text(errors='replace')[-600:]}" for f in sorted(out.glob("*.log")))
+
+
 def flown(out: Path, plant: subprocess.Popen) -> dict:
     """The plant's truth of the whole flight, once it has ended; checked safe and converged."""
-    assert plant.wait(timeout=180) == 0, "\n".join(f.read_text(errors="replace")[-600:] for f in out.glob("*.log"))
+    assert plant.wait(timeout=180) == 0, logs(out)
     truth = json.loads((out / "plant.json").read_text())
     asm = assemble(load_scenario(LOSSY))
     final = np.array([truth["final_x"][str(i)] for i in asm.ids])
     error = float(np.linalg.norm(final - asm.targets, axis=1).max())
     assert min(min(h) for h in truth["min_h"].values()) >= 0.0, truth["min_h"]  # never inside an obstacle
     assert truth["min_distance"] is None or truth["min_distance"] > 0.5  # nor two vehicles within the safety radius
-    assert error < 0.05, error  # the formation reached
+    assert error < 0.05, f"{error}\n{logs(out)}"  # the formation reached
     return truth
 
 

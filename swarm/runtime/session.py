@@ -13,16 +13,19 @@ router, has multicast scouting off, fast reconnect, a 1 s handshake timeout and 
 - **Handshake timeout** (``transport/unicast/open_timeout`` and ``accept_timeout``, 10 s by
   default): a link whose handshake lost a packet is retried after 1 s instead of 10.
 
-On a lossy network give every node a UDP endpoint beside its TCP one (``--listen tcp/A:P --listen
-udp/A:P``, a router on both): a session with a ``udp/`` endpoint may keep two links to a node
-(``max_links``), and the data - states, commands, telemetry, published best effort - goes over the
-UDP one, where a lost datagram is one lost message, while declarations and queries stay on TCP.
-Over TCP alone a lost packet holds up every message behind it until it is sent again: with 20 % of
-one agent's packets lost that agent stepped 25 times in 20 s and never reached its target. A link
-that a peer found by gossip is tried once, over the first endpoint that answers, so on a lossy link
-it may end up TCP only; a ``--connect`` endpoint is retried until its link is up. So on a lossy
-network each node connects, by fixed ports, to the nodes it exchanges data with (an agent to the
-router, the gateway and its neighbours) - docs/faults.md.
+On a lossy network give every node a mixed-reliability UDP endpoint, ``udp/A:P?rel=1;mixed_rel=1``
+(listen and connect alike): one QUIC connection per pair of nodes, whose reliable stream carries the
+declarations, queries and liveliness tokens and whose datagrams carry the data - states, commands,
+telemetry, published best effort - so that a lost datagram is one lost message. Over TCP a lost
+packet holds up every message behind it until it is sent again: with 20 % of one agent's packets
+lost that agent stepped 25 times in 20 s and never reached its target. A TCP endpoint beside a
+plain UDP one opens two links independently: a session whose UDP link comes up first sends its
+declarations over it (Zenoh takes any link when none is reliable), where a lost one is not sent
+again; one whose UDP link never comes up sends its data over TCP. (``max_links`` is 2 for any
+``udp/`` endpoint: each node of a pair may open a link to the other.) A link that a peer found by gossip is tried once, over
+the first endpoint that answers; a ``--connect`` endpoint is retried until its link is up. So on a
+lossy network each node connects, by fixed ports, to the nodes it exchanges data with (an agent to
+the router, the gateway and its neighbours) - docs/faults.md.
 """
 
 from __future__ import annotations
@@ -98,8 +101,8 @@ def session_config(mode: str | None = "peer", connect: list[str] | None = None, 
 
 
 def _transport(cfg: zenoh.Config, endpoints: list[str]) -> None:
-    """The lease and the handshake timeouts, and a TCP and a UDP link to a node where the endpoints
-    include a UDP one (see the module)."""
+    """The lease and the handshake timeouts, and two links to a node where the endpoints include a
+    UDP one (see the module)."""
     cfg.insert_json5("transport/link/tx/lease", str(LEASE_MS))
     cfg.insert_json5("transport/unicast/open_timeout", str(HANDSHAKE_TIMEOUT_MS))
     cfg.insert_json5("transport/unicast/accept_timeout", str(HANDSHAKE_TIMEOUT_MS))
