@@ -10,7 +10,7 @@ import numpy as np
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.agent_controller import AgentController, Circulation, ControllerSettings, InputLimits, PairSafety
 from swarm.control.authority import authority_radius
-from swarm.control.barriers import BarrierField
+from swarm.control.barriers import BarrierField, KeepIn
 from swarm.control.design import Design, design_gains
 from swarm.control.matching import matching_parameters
 from swarm.control.reference_model import ReferenceModel
@@ -142,6 +142,16 @@ class Assembly:
         return authority_radius(plant.a, plant.b, plant.lam, plant.xi, plant.omega, self.scenario.limits.speed)
 
     @property
+    def keep_in(self) -> BarrierField | None:
+        """The ball the filter keeps each agent's reference in: the authority radius less the tube
+        (``filter.keep_in``), so that the agent, within the tube of its reference, stays where it can
+        beat the drift; None without a radius or with ``filter.keep_in = false``."""
+        radius = self.authority_radius
+        if radius is None or not self.scenario.filter.keep_in:
+            return None
+        return BarrierField((KeepIn(np.zeros(self.scenario.n), radius),), self.scenario.n).inflated(self.scenario.filter.tube)
+
+    @property
     def parameter_columns(self) -> int:
         """q, the columns of theta = [theta_1 theta_2 theta_3 (theta_4)]: n + n + p (+ n)."""
         s = self.scenario
@@ -174,6 +184,7 @@ class Assembly:
             limits=InputLimits(s.limits.speed, s.limits.accel),
             tracking_bound=s.tracking_bound,
             circulation=_circulation(s),
+            keep_in=self.keep_in,
         )
         return AgentController(settings, self.x0[k], theta0)
 

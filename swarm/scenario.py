@@ -157,6 +157,7 @@ class FilterSpec(_Strict):
     tube: float = Field(0.0, ge=0.0)
     constraint: Literal["continuous", "sampled"] = "sampled"
     resolution: ResolutionSpec = ResolutionSpec()
+    keep_in: bool = True  # keep the reference within the authority radius less the tube
 
 
 class InteragentSpec(_Strict):
@@ -284,7 +285,7 @@ class Scenario(_Strict):
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
         reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
         inter-agent barrier (its safety radius still judges the run), no input limits, no tracking
-        bound and no deadlock resolution.  Plant,
+        bound, no deadlock resolution and no keep-in ball.  Plant,
         estimates, gains, obstacles, rates and network stay as they are.
         """
         return self.model_copy(update={
@@ -292,7 +293,7 @@ class Scenario(_Strict):
             "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
             "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2"}),
             "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0,
-                                                     "resolution": ResolutionSpec()}),
+                                                     "resolution": ResolutionSpec(), "keep_in": False}),
             "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
             "limits": LimitsSpec(),
             "network": self.network.model_copy(update={"tracking_bound": None}),

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from swarm.control.barriers import BarrierField, Circles, Ellipses, HalfPlanes
+from swarm.control.barriers import BarrierField, Circles, Ellipses, HalfPlanes, KeepIn
 
 ROT30 = np.array([[np.cos(0.5), -np.sin(0.5)], [np.sin(0.5), np.cos(0.5)]])
 FIELD = BarrierField(
@@ -14,6 +14,7 @@ FIELD = BarrierField(
         Circles(np.array([[3.0, 3.0]]), np.array([1.0]), "distance"),
         HalfPlanes(np.array([[0.0, 2.0]]), np.array([-14.0])),
         Ellipses(np.array([[5.0, -3.0]]), np.array([[2.0, 0.5]]), ROT30[None]),
+        KeepIn(np.array([1.0, -1.0]), 10.0),
     ),
     2,
 )
@@ -26,6 +27,15 @@ def test_paper_circle_values():
     assert h[0] == pytest.approx(-0.36)
     assert FIELD.value(np.array([-4.0, -0.2]))[0] == pytest.approx(0.0, abs=1e-12)
     assert FIELD.value(np.array([0.0, -7.0]))[3] == pytest.approx(0.0)  # wall y >= -7 after normalising
+
+
+def test_the_keep_in_ball_is_positive_inside_zero_on_its_edge_and_points_inwards():
+    ball = FIELD.groups[-1]
+    assert FIELD.value(np.array([1.0, -1.0]))[5] == pytest.approx(100.0)  # R^2 at the centre
+    assert FIELD.value(np.array([7.0, 7.0]))[5] == pytest.approx(0.0)  # 6-8-10: on the edge
+    assert FIELD.value(np.array([11.0, 1.0]))[5] < 0.0  # outside
+    assert FIELD.gradient(np.array([7.0, 7.0]))[5] == pytest.approx([-12.0, -16.0])  # -2 (p - c): inwards
+    assert ball.inflated(0.5).value(np.array([1.0, 8.5]))[0] == pytest.approx(0.0)  # a margin shrinks it
 
 
 @given(points)

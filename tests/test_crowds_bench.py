@@ -92,11 +92,18 @@ def test_a_gap_narrower_than_the_tubes_is_reported_stalled_with_the_obstacles_it
         assert s["obstacle"] in (0, 1) and s["h"] < 1.0 and s["at"][0] < -2.0  # in the gap's mouth, on a tube
 
 
-def test_an_outward_pull_beyond_the_authority_radius_is_warned_of_and_reported_diverged():
-    done = subprocess.run([sys.executable, "-m", "swarm.cli", "design", str(CROWDS / "outward_pull.toml")],
-                          capture_output=True, text=True, timeout=60)
-    assert "WARNING: agent 4 has its target 12.66 m from the origin, outside the authority radius 11.90 m" in done.stdout
-    m = flown("outward_pull")
-    assert m["diverged"] and not m["safe"] and 4 in m["out_of_bounds"] and m["bound"] == pytest.approx(11.9)
-    faster = flown("outward_pull", "limits.speed=10")
-    assert faster["safe"] and faster["converged"] and faster["bound"] == pytest.approx(25.9)
+def test_an_outward_pull_past_the_authority_radius_is_held_inside_by_the_keep_in_ball():
+    free = flown("outward_pull", "filter.keep_in=false")
+    assert free["diverged"] and not free["safe"] and 4 in free["out_of_bounds"] and free["bound"] == pytest.approx(11.9)
+    from swarm.assembly import assemble
+    from swarm.scenario import load_scenario
+    from swarm.sim.run import metrics_of
+    from swarm.sim.simulator import simulate
+
+    asm = assemble(load_scenario(CROWDS / "outward_pull.toml"))
+    result = simulate(asm)
+    held = metrics_of(asm, result)
+    assert held["safe"] and held["converged"] and held["out_of_bounds"] == []
+    assert held["min_h"] > 0.0 and held["min_interagent_distance"] > held["safety_radius"]
+    reach = np.linalg.norm(result.series.z, axis=-1).max()  # every reference, every tick
+    assert 11.0 < reach <= asm.authority_radius - asm.scenario.filter.tube + 1e-6  # pulled to the ball's edge, not past it

@@ -18,7 +18,7 @@ from swarm.control.barriers import BarrierField
 from swarm.control.circulation import circulate
 from swarm.control.gcbf import barrier_rows
 from swarm.control.input_limits import inner_polytope, velocity_rows
-from swarm.control.qp_filter import INPUT_LIMIT, OBSTACLE, OTHER_AGENT, FilterStatus, GcbfFilter
+from swarm.control.qp_filter import INPUT_LIMIT, KEEP_IN, OBSTACLE, OTHER_AGENT, FilterStatus, GcbfFilter
 from swarm.control.reference_model import ReferenceModel
 from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
@@ -126,6 +126,10 @@ class ControllerSettings:
         ||x - z|| (m) beyond which the agent reports that it does not track its reference; None: no bound.
     circulation : Circulation or None
         Deadlock resolution of the nominal input; None: the filter's plain nominal.
+    keep_in : BarrierField or None
+        The ball the reference is kept in (:class:`swarm.control.barriers.KeepIn`: the authority
+        radius less the tube), with the obstacles' gain and buffer, below the other agents in the
+        filter's priorities; None: none.
     """
 
     agent_id: int
@@ -145,6 +149,7 @@ class ControllerSettings:
     limits: InputLimits = InputLimits()
     tracking_bound: float | None = None
     circulation: Circulation | None = None
+    keep_in: BarrierField | None = None
 
 
 @dataclass(slots=True)
@@ -360,8 +365,9 @@ class AgentController:
                 classes.append((priority, len(rows[1])))
 
         if s.filter_enabled and len(s.barriers):
-            upsilon = s.buffer(BufferInputs(t, x, self._last_drift, self._last_regressor_norm), s.barriers, s.alpha0)
-            add(barrier_rows(h_z, s.barriers.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale), OBSTACLE)
+            add(self._field_rows(t, x, z, h_z, s.barriers, motion), OBSTACLE)
+        if s.filter_enabled and s.keep_in is not None:
+            add(self._field_rows(t, x, z, s.keep_in.value(z), s.keep_in, motion), KEEP_IN)
         if s.filter_enabled and s.pairs is not None and sensed:
             add(self._pair_rows(z, sensed, free, motion_map, scale), OTHER_AGENT)
         limits = s.limits
@@ -379,6 +385,15 @@ class AgentController:
         if len(mats) == 1:
             return (mats[0], vecs[0]), classes
         return (np.concatenate(mats), np.concatenate(vecs)), classes
+
+    def _field_rows(self, t: float, x: np.ndarray, z: np.ndarray, h: np.ndarray, field: BarrierField,
+                    motion: tuple[np.ndarray, np.ndarray, float]) -> tuple[np.ndarray, np.ndarray]:
+        """The rows of every barrier of ``field`` (values ``h`` at z), with the obstacles' gain alpha0
+        and the safety buffer."""
+        s = self.settings
+        free, motion_map, scale = motion
+        upsilon = s.buffer(BufferInputs(t, x, self._last_drift, self._last_regressor_norm), field, s.alpha0)
+        return barrier_rows(h, field.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale)
 
     def _pair_rows(self, z: np.ndarray, sensed: SensedAgents, free: np.ndarray, motion_map: np.ndarray,
                    scale: float) -> tuple[np.ndarray, np.ndarray] | None:

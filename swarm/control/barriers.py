@@ -1,4 +1,5 @@
-"""Barrier functions h(p) >= 0 on an agent's state, with gradients, for groups of obstacles.
+"""Barrier functions h(p) >= 0 on an agent's state, with gradients, for groups of obstacles (and the
+ball an agent is kept in).
 
 A group holds K obstacles of one shape and evaluates them together: ``value`` maps points of
 shape (..., n) to (..., K) and ``gradient`` to (..., K, n).  A :class:`BarrierField` chains
@@ -155,6 +156,38 @@ class Ellipses:
 
     def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
         return 2.0 * np.max(1.0 / np.asarray(self.semi_axes) ** 2, axis=1)
+
+
+@dataclass(frozen=True)
+class KeepIn:
+    """The inside of a ball: h = R^2 - ||p - c||^2 (m^2), safe within R (m) of the centre c (n,).
+
+    One barrier (K = 1) that keeps an agent in, where the obstacles keep it out: the authority region
+    of :mod:`swarm.control.authority`. The squared form has no kink at the centre, where agents fly.
+    Inflating it by a margin shrinks R.
+    """
+
+    center: np.ndarray
+    radius: float
+
+    def __len__(self) -> int:
+        return 1
+
+    def value(self, p: np.ndarray) -> np.ndarray:
+        d = p - self.center
+        return (self.radius**2 - np.einsum("...i,...i->...", d, d))[..., None]
+
+    def gradient(self, p: np.ndarray) -> np.ndarray:
+        return (-2.0 * (p - self.center))[..., None, :]
+
+    def inflated(self, margin: float) -> KeepIn:
+        return KeepIn(self.center, self.radius - margin)
+
+    def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
+        return np.array([2.0 * (float(np.linalg.norm(p - self.center)) + radius)])
+
+    def kappa2(self, p: np.ndarray, radius: float) -> np.ndarray:
+        return np.full(1, 2.0)
 
 
 @dataclass(frozen=True)

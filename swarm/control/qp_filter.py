@@ -13,10 +13,11 @@ least-violation problem
     minimise    ||Delta - Delta*||^2 + sum_c rho_c (s_c^2 + s_c),
     subject to  G_c Delta - s_c 1 <= g_c,  s_c >= 0     for each priority class c
 
-which always has a solution.  Rows carry a priority class (obstacles, other agents, input limits)
-whose weights rho_c differ by two orders of magnitude each, so a violation is pushed onto the
-lowest class first: safety against obstacles keeps priority over inter-agent spacing, and both over
-the speed and command-rate limits.
+which always has a solution.  Rows carry a priority class (obstacles, other agents, the keep-in
+ball, input limits) whose weights rho_c differ by two orders of magnitude (one between the keep-in
+and the limits), so a violation is pushed onto the lowest class first: safety against obstacles
+keeps priority over inter-agent spacing, both over staying within the authority radius, and all
+over the speed and command-rate limits.
 """
 
 from __future__ import annotations
@@ -30,8 +31,8 @@ import piqp
 
 ROW_NORM_FLOOR = 1e-12
 ACTIVE_ROW_TOL = 1e-10  # a projection may exceed another row by this much (PIQP's own tolerance)
-OBSTACLE, OTHER_AGENT, INPUT_LIMIT = 0, 1, 2
-SLACK_WEIGHTS = {OBSTACLE: 1e8, OTHER_AGENT: 1e6, INPUT_LIMIT: 1e4}
+OBSTACLE, OTHER_AGENT, KEEP_IN, INPUT_LIMIT = 0, 1, 2, 3
+SLACK_WEIGHTS = {OBSTACLE: 1e8, OTHER_AGENT: 1e6, KEEP_IN: 1e5, INPUT_LIMIT: 1e4}
 
 
 class FilterStatus(Enum):
@@ -115,7 +116,7 @@ class GcbfFilter:
         g_mat : ndarray, shape (K, n)
         g_vec : ndarray, shape (K,)
         classes : sequence of (int, int), optional
-            Priority class (OBSTACLE, OTHER_AGENT, INPUT_LIMIT) and row count of each block of
+            Priority class (OBSTACLE, OTHER_AGENT, KEEP_IN, INPUT_LIMIT) and row count of each block of
             consecutive rows, counts adding up to K; all rows OBSTACLE if omitted.
 
         Delta* is checked against the rows as given (a positive row scale does not change which
