@@ -271,6 +271,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", type=Path)
     p.set_defaults(func=_cmd_report)
 
+    p = sub.add_parser("record", help="record a swarm that runs elsewhere until every agent closes, then its report")
+    _add_node_args(p)
+    p.add_argument("--out", type=Path, required=True, help="run directory (swarm report reads it)")
+    p.set_defaults(func=_node("swarm.runtime.record"))
+
     p = sub.add_parser("agent", help="one agent process (started by swarm run, or by hand / a service unit)")
     _add_node_args(p)
     p.add_argument("--id", type=int, required=True, help="agent id in the scenario")

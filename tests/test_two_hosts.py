@@ -68,15 +68,25 @@ def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, nodes, tm
 
     start(a, "router", "--listen", router, *(["--config", str(folder / "router.json5"), "--alarms", "two_host"] if secure else []))
     time.sleep(1.5)
+    recorder = start(a, "record", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, *session("monitor", A_ADDR),
+                     "--out", str(tmp_path))
+    log = next(tmp_path.glob("record-*.log"))
+    deadline = time.monotonic() + 60.0
+    while "recording swarm" not in log.read_text(errors="replace"):  # subscribed: the flight may start
+        assert recorder.poll() is None and time.monotonic() < deadline, log.read_text(errors="replace")
+        time.sleep(0.05)
     plant = start(a, "plant", "--scenario", str(SCENARIO), *OVERRIDES, "--ports", ports, "--out", str(tmp_path))
     start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports, *session("gateway", A_ADDR))
     agents = [start(b, "agent", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--id", str(i),
                     *session(f"agent-{i}", B_ADDR)) for i in (1, 2, 3, 4)]
-    for p in [plant, *agents]:
+    for p in [plant, *agents, recorder]:
         assert p.wait(timeout=150) == 0, "\n".join(f.read_text(errors="replace")[-400:] for f in tmp_path.glob("*.log"))
     truth = json.loads((tmp_path / "plant.json").read_text())
     sim = run_metrics("rates/ring_50hz", overrides=("simulation.duration=2",))
     for i in "1234":
         assert np.allclose(truth["final_x"][i], sim["final_positions"][i], atol=1e-6, rtol=0)
+    recorded = json.loads((tmp_path / "metrics.json").read_text())  # swarm record's report of the same flight
+    assert recorded["run"]["completed"] and recorded["safe"]
+    assert recorded["messages_received"].keys() == {"1", "2", "3", "4"}
     if secure:  # nothing any process of the swarm does was denied
         assert "access control denied" not in next(tmp_path.glob("*router*.log")).read_text(errors="replace")

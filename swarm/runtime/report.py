@@ -78,20 +78,23 @@ def series_from_recording(asm: Assembly, path: Path) -> tuple[TimeSeries, dict[i
     if unreadable and not any(states.values()):
         raise RecordingError(f"{path}: none of its agents' state messages could be read ({dict(unreadable)}); it was "
                              f"written with another wire schema than {SCHEMA_VERSION} or for another scenario")
-    ticks = max((max(v) + 1 for v in states.values() if v), default=0)
-    series = TimeSeries.allocate(ids, ticks, s.n, s.m, q, len(asm.barriers), asm.targets)
-    series.t[:] = np.arange(ticks) * s.control_period
+    heard = [v for v in states.values() if v]
+    ticks = max((max(v) + 1 for v in heard), default=0)
+    first = max((min(v) for v in heard), default=0)  # the recording may have begun after the flight: from the first
+    # tick every agent heard of has a state (before it, where an agent was is not known)
+    series = TimeSeries.allocate(ids, max(0, ticks - first), s.n, s.m, q, len(asm.barriers), asm.targets)
+    series.t[:] = np.arange(first, ticks) * s.control_period
     for i in ids:
         a = index[i]
         last = None
-        for k in range(ticks):
+        for row, k in enumerate(range(first, ticks)):
             msg = states[i].get(k, last)
             if msg is None:
                 continue
             last = msg
-            series.x[k, a], series.z[k, a], series.delta[k, a], series.u[k, a] = msg.x, msg.z, msg.delta, msg.u
-            series.theta[k, a] = msg.theta.reshape(s.m, q)
-            series.status[k, a] = msg.status
+            series.x[row, a], series.z[row, a], series.delta[row, a], series.u[row, a] = msg.x, msg.z, msg.delta, msg.u
+            series.theta[row, a] = msg.theta.reshape(s.m, q)
+            series.status[row, a] = msg.status
     series.h[:] = asm.barriers.value(series.x)
     return series, stats
 
