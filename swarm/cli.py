@@ -172,7 +172,7 @@ def _cmd_bench_crowds(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from swarm.sim.compare import compare, markdown_table
 
-    print(markdown_table(compare(args.scenarios)))
+    print(markdown_table(compare(args.scenarios, lambda line: print(line, file=sys.stderr, flush=True))))
     return 0
 
 

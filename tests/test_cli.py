@@ -137,3 +137,17 @@ def test_monitor_against_a_dead_endpoint_says_so_and_fails():
     proc = swarm("monitor", "--swarm", "nobody", "--connect", endpoint, "--seconds", "5", timeout=40)
     assert proc.returncode == 1, proc.stderr
     assert f"reached no router or peer at {endpoint}" in proc.stderr and "agents" not in proc.stdout
+
+
+@pytest.mark.timeout(150)
+def test_compare_says_what_it_flies_and_prints_a_row_per_law(tmp_path: Path):
+    short = tmp_path / "short.toml"
+    short.write_text(f'extends = "{(SCENARIOS / "rates" / "ring_50hz.toml").resolve()}"\nname = "short"\n\n'
+                     '[simulation]\nduration = 1.0\n')
+    done = swarm("compare", str(short))
+    assert done.returncode == 0, done.stderr
+    assert [line.split(":")[0] for line in done.stderr.splitlines()] == ["[1/2] short, paper law", "[1/2] short, paper law",
+                                                                         "[2/2] short, default law", "[2/2] short, default law"]
+    assert "done in" in done.stderr.splitlines()[1]
+    rows = [line for line in done.stdout.splitlines() if line.startswith("| short |")]
+    assert [row.split("|")[2].strip() for row in rows] == ["paper", "default"]

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from swarm.assembly import assemble
 from swarm.scenario import load_scenario
@@ -11,14 +12,22 @@ from swarm.sim.run import metrics_of
 from swarm.sim.simulator import simulate
 
 
-def compare(paths: list[Path]) -> list[dict[str, Any]]:
-    """Metrics of each scenario under its own law and under :meth:`Scenario.as_paper_law`."""
+def compare(paths: list[Path], progress: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """Metrics of each scenario under its own law and under :meth:`Scenario.as_paper_law`;
+    ``progress`` gets a line before each flight and after it (what, and how long it took)."""
+    scenarios = [load_scenario(path) for path in paths]  # every file checked before the first flight
     rows = []
-    for path in paths:
-        scenario = load_scenario(path)
+    total = 2 * len(scenarios)
+    for scenario in scenarios:
         for label, variant in (("paper", scenario.as_paper_law()), (scenario.controller.law, scenario)):
+            if progress is not None:
+                progress(f"[{len(rows) + 1}/{total}] {scenario.name}, {label} law: flying "
+                         f"{variant.simulation.duration:g} s ...")
+            start = time.perf_counter()
             asm = assemble(variant)
             rows.append({"scenario": scenario.name, "law": label, **metrics_of(asm, simulate(asm))})
+            if progress is not None:
+                progress(f"[{len(rows)}/{total}] {scenario.name}, {label} law: done in {time.perf_counter() - start:.1f} s")
     return rows
 
 
