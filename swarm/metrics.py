@@ -120,6 +120,7 @@ def compute_metrics(
         "settle_time_1pct": settle_time(t, err, 0.01),
         "min_interagent_distance": float(min_distance) if np.isfinite(min_distance) else None,
         "safety_radius": safety_radius,
+        "max_tracking_error": float(np.linalg.norm(series.x - series.z, axis=-1).max()) if series.x.size else 0.0,
         "max_abs_u": float(np.abs(series.u).max()) if series.u.size else 0.0,
         "max_command_speed": float(speeds.max()) if speeds.size else 0.0,
         "qp_solves": int(sum(qp_solves.values())),

@@ -21,6 +21,7 @@ import json
 import math
 import os
 import queue
+import select
 import socket
 import subprocess
 import sys
@@ -47,8 +48,9 @@ PING_KEY = "bench/ping"
 PONG_KEY = "bench/pong"
 PAYLOAD_BYTES = 280  # about one encoded state message (n = m = 2)
 WARMUP = 200
-REPLY_TIMEOUT_S = 1.0
-CONNECT_TIMEOUT_S = 20.0
+REPLY_TIMEOUT_S = 10.0  # a ping this long unanswered is a failure, not a slow sample
+START_TIMEOUT_S = 120.0  # for the echo child to say it is subscribed (imports take seconds on a loaded host)
+ROUTE_TIMEOUT_S = 60.0  # then for its first pong
 CHILD_EXIT_S = 5.0
 SPACING_M = 3.0
 SHIFT_M = (4.0, 3.0)
@@ -70,7 +72,7 @@ def _percentiles_ms(samples_s: list[float]) -> dict[str, float]:
 def echo(router: str) -> None:
     """Child side of :func:`zenoh_rtt`: put every sample of ``bench/ping`` on ``bench/pong``.
 
-    Runs until its standard input closes (the parent is done or gone).
+    Prints ``ready`` once subscribed; runs until its standard input closes (the parent is done or gone).
 
     Parameters
     ----------
@@ -80,6 +82,7 @@ def echo(router: str) -> None:
     with open_session(session_config("peer", [router])) as session:
         pong = session.declare_publisher(PONG_KEY)
         ping = session.declare_subscriber(PING_KEY, lambda sample: pong.put(bytes(sample.payload)))
+        print("ready", flush=True)
         sys.stdin.read()
         ping.undeclare()
         pong.undeclare()
@@ -88,7 +91,7 @@ def echo(router: str) -> None:
 def _start_echo(router: str) -> subprocess.Popen:
     code = "import sys; from swarm.bench.net import echo; echo(sys.argv[1])"
     return subprocess.Popen([sys.executable, "-c", code, router], stdin=subprocess.PIPE,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
 def _stop_echo(proc: subprocess.Popen) -> str:
@@ -118,14 +121,19 @@ def _ping(pub: zenoh.Publisher, pongs: queue.SimpleQueue, seq: int, timeout: flo
 
 
 def _wait_for_route(pub: zenoh.Publisher, pongs: queue.SimpleQueue, proc: subprocess.Popen) -> int:
-    """Ping until the first pong (the child is up and routed); returns the next sequence number."""
-    deadline = time.monotonic() + CONNECT_TIMEOUT_S
+    """Wait for the child's ``ready`` line, then ping until the first pong (it is routed); returns
+    the next sequence number. Both waits are generous: on a loaded host the child's start takes
+    seconds, and only a child that never comes up is an error."""
+    ready, _, _ = select.select([proc.stdout], [], [], START_TIMEOUT_S)
+    if not ready or proc.stdout.readline().strip() != b"ready":
+        raise RuntimeError(f"the echo process did not start within {START_TIMEOUT_S:.0f} s (exit status {proc.poll()})")
+    deadline = time.monotonic() + ROUTE_TIMEOUT_S
     seq = 0
     while time.monotonic() < deadline and proc.poll() is None:
         seq += 1
         if _ping(pub, pongs, seq, 0.1) is not None:
             return seq + 1
-    raise RuntimeError(f"no pong within {CONNECT_TIMEOUT_S:.0f} s (echo process exit status {proc.poll()})")
+    raise RuntimeError(f"no pong within {ROUTE_TIMEOUT_S:.0f} s of the echo's start (exit status {proc.poll()})")
 
 
 def zenoh_rtt(samples: int = 2000) -> dict[str, float]:
