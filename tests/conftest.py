@@ -76,6 +76,15 @@ def nodes(tmp_path: Path) -> Iterator[Callable[..., subprocess.Popen]]:
                 proc.wait()
 
 
+def wait_for_line(log: Path, text: str, timeout: float, proc: subprocess.Popen | None = None) -> None:
+    """Return once ``log`` holds ``text``; fail with the log's end after ``timeout`` s, or as soon as
+    ``proc`` (the process writing it) has exited without it."""
+    deadline = time.monotonic() + timeout
+    while text not in log.read_text(errors="replace"):
+        assert (proc is None or proc.poll() is None) and time.monotonic() < deadline, log.read_text(errors="replace")[-800:]
+        time.sleep(0.05)
+
+
 STARTED = re.compile(r"router (tcp/127\.0\.0\.1:\d+), pids \[([\d, ]+)\]")
 
 

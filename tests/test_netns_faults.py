@@ -14,7 +14,7 @@ import pytest
 from swarm.assembly import assemble
 from swarm.scenario import load_scenario
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, wait_for_line
 from netlab import Lab, LabUnavailable, delay_problem
 
 LOSSY = SCENARIOS / "faults" / "netns_lossy.toml"
@@ -75,10 +75,7 @@ def start_swarm(lab: Lab, nodes, out: Path) -> subprocess.Popen:
 def wait_for_flight(out: Path, after: float) -> None:
     """Return ``after`` s (wall clock) into the flight: once the plant says it flies, and that long."""
     log = next(out.glob("plant-*.log"))
-    deadline = time.monotonic() + 120.0
-    while "flying" not in log.read_text(errors="replace"):
-        assert time.monotonic() < deadline, log.read_text(errors="replace")
-        time.sleep(0.1)
+    wait_for_line(log, "flying", 120.0)
     time.sleep(after)
 
 

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import SCENARIOS, run_metrics
+from conftest import SCENARIOS, run_metrics, wait_for_line
 
 SCENARIO = SCENARIOS / "rates" / "ring_50hz.toml"
 OVERRIDES = ["--set", "simulation.duration=2"]
@@ -70,11 +70,7 @@ def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, nodes, tm
     time.sleep(1.5)
     recorder = start(a, "record", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, *session("monitor", A_ADDR),
                      "--out", str(tmp_path))
-    log = next(tmp_path.glob("record-*.log"))
-    deadline = time.monotonic() + 60.0
-    while "recording swarm" not in log.read_text(errors="replace"):  # subscribed: the flight may start
-        assert recorder.poll() is None and time.monotonic() < deadline, log.read_text(errors="replace")
-        time.sleep(0.05)
+    wait_for_line(next(tmp_path.glob("record-*.log")), "recording swarm", 60.0, recorder)  # subscribed: fly
     plant = start(a, "plant", "--scenario", str(SCENARIO), *OVERRIDES, "--ports", ports, "--out", str(tmp_path))
     start(a, "gateway", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--ports", ports, *session("gateway", A_ADDR))
     agents = [start(b, "agent", "--scenario", str(SCENARIO), *OVERRIDES, *swarm, "--id", str(i),

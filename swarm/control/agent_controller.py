@@ -364,10 +364,12 @@ class AgentController:
                 vecs.append(rows[1])
                 classes.append((priority, len(rows[1])))
 
-        if s.filter_enabled and len(s.barriers):
-            add(self._field_rows(t, x, z, h_z, s.barriers, motion), OBSTACLE)
-        if s.filter_enabled and s.keep_in is not None:
-            add(self._field_rows(t, x, z, s.keep_in.value(z), s.keep_in, motion), KEEP_IN)
+        if s.filter_enabled and (len(s.barriers) or s.keep_in is not None):
+            inputs = BufferInputs(t, x, self._last_drift, self._last_regressor_norm)
+            if len(s.barriers):
+                add(self._field_rows(inputs, z, h_z, s.barriers, motion), OBSTACLE)
+            if s.keep_in is not None:
+                add(self._field_rows(inputs, z, s.keep_in.value(z), s.keep_in, motion), KEEP_IN)
         if s.filter_enabled and s.pairs is not None and sensed:
             add(self._pair_rows(z, sensed, free, motion_map, scale), OTHER_AGENT)
         limits = s.limits
@@ -386,13 +388,13 @@ class AgentController:
             return (mats[0], vecs[0]), classes
         return (np.concatenate(mats), np.concatenate(vecs)), classes
 
-    def _field_rows(self, t: float, x: np.ndarray, z: np.ndarray, h: np.ndarray, field: BarrierField,
+    def _field_rows(self, inputs: BufferInputs, z: np.ndarray, h: np.ndarray, field: BarrierField,
                     motion: tuple[np.ndarray, np.ndarray, float]) -> tuple[np.ndarray, np.ndarray]:
         """The rows of every barrier of ``field`` (values ``h`` at z), with the obstacles' gain alpha0
-        and the safety buffer."""
+        and the safety buffer (of this step's ``inputs``)."""
         s = self.settings
         free, motion_map, scale = motion
-        upsilon = s.buffer(BufferInputs(t, x, self._last_drift, self._last_regressor_norm), field, s.alpha0)
+        upsilon = s.buffer(inputs, field, s.alpha0)
         return barrier_rows(h, field.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale)
 
     def _pair_rows(self, z: np.ndarray, sensed: SensedAgents, free: np.ndarray, motion_map: np.ndarray,

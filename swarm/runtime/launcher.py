@@ -34,7 +34,7 @@ from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.children import GRACE_S, Child, Launch
 from swarm.runtime.fault_plan import FaultPlan
 from swarm.runtime.live_faults import LiveFaults
-from swarm.runtime.report import write_counters, write_report
+from swarm.runtime.report import write_counters, write_report, write_run_scenario
 from swarm.runtime.secure import agent_user, write_secure_files
 from swarm.runtime import topology
 from swarm.runtime.overload import overload_warning, plant_lag_warning
@@ -175,7 +175,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     state_dir = run_dir / "state"  # the agents' persisted states: this run's only
     shutil.rmtree(state_dir, ignore_errors=True)
     state_dir.mkdir()
-    (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
+    write_run_scenario(run_dir, scenario)
     swarm = scenario.name.replace("/", "_")
     routers = [f"tcp/127.0.0.1:{port}" for port in free_ports(socket.SOCK_STREAM, scenario.network.routers)]
     router = routers[0]

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from swarm.recording import Recorder
 from swarm.runtime.interrupts import Interrupted, ignore_stop_signals, raise_on_stop_signals
-from swarm.runtime.report import write_report
+from swarm.runtime.report import write_report, write_run_scenario
 from swarm.runtime.session import config_from_args, open_session
 from swarm.scenario import Scenario, load_scenario
 from swarm.wire import stats_key
@@ -32,7 +32,7 @@ SUMMARY = ("safe", "converged", "min_h", "final_formation_error", "min_interagen
 def record(scenario: Scenario, swarm: str, out: Path, session_args: argparse.Namespace) -> bool:
     """Record until every agent has closed (True) or a stop signal (False); writes ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "scenario.json").write_text(scenario.model_dump_json(indent=1))
+    write_run_scenario(out, scenario)
     closing = {stats_key(swarm, a.id) for a in scenario.agents}
     with open_session(config_from_args(session_args)) as session:
         rec = Recorder(session, swarm, out / "recording.msgpack")

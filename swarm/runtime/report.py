@@ -27,6 +27,11 @@ from swarm.wire import (SCHEMA_VERSION, Rejected, agent_of_key, decode_denial, d
                         vehicle_of_key)
 
 
+def write_run_scenario(run_dir: Path, scenario: Scenario) -> None:
+    """Keep the scenario a run is made with in ``run_dir`` (``scenario.json``; :func:`load_run_scenario` reads it)."""
+    (run_dir / "scenario.json").write_text(scenario.model_dump_json(indent=1))
+
+
 def load_run_scenario(run_dir: Path) -> Scenario:
     """The scenario a run was made with.
 
