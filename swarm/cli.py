@@ -71,12 +71,13 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     if unsimulated:
         print(f"swarm sim: flying without the faults that act on processes and vehicles ({'; '.join(unsimulated)}): "
               f"swarm run applies them", file=sys.stderr)
-    metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots)
+    metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots, mcap=args.mcap)
     keys = ("safe", "converged", "stalled", "min_h", "collided_agents", "final_formation_error", "settled_formation_error",
             "final_equilibrium_error", "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
             "diverged", "wall_time_s")
     print(json.dumps({k: metrics[k] for k in keys}, indent=2))
-    print(f"wrote {out}/metrics.json, timeseries.npz" + ("" if args.no_plots else ", trajectories.png, barrier.png, formation_error.png"))
+    print(f"wrote {out}/metrics.json, timeseries.npz" + (", recording.mcap" if args.mcap else "")
+          + ("" if args.no_plots else ", trajectories.png, barrier.png, formation_error.png"))
     return 0
 
 
@@ -182,7 +183,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     out = args.out or Path("runs") / (scenario.name.replace("/", "_") + "-net")
     return run_swarm(scenario, args.scenario, args.overrides, out, args.clock, args.quiet, session_mode=args.mode,
-                     secure=args.secure, recording_cap=int(args.recording_cap * 2**20))
+                     secure=args.secure, recording_cap=int(args.recording_cap * 2**20), foxglove=args.foxglove)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -190,6 +191,52 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     metrics = write_report(args.run_dir)
     print(json.dumps({k: metrics[k] for k in ("safe", "min_h", "final_formation_error", "min_interagent_distance")}, indent=2))
+    return 0
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    from swarm.assembly import assemble
+    from swarm.authority_check import authority_warnings
+    from swarm.scenario_template import scenario_text
+
+    path: Path = args.file
+    if path.exists() and not args.force:
+        print(f"swarm init: {path} exists (--force overwrites it)", file=sys.stderr)
+        return 2
+    try:
+        text = scenario_text(path.stem, args.agents)
+    except ValueError as err:
+        print(f"swarm init: {err}", file=sys.stderr)
+        return 2
+    draft = path.with_name(f".{path.name}.draft")
+    draft.write_text(text)
+    try:
+        asm = assemble(load_scenario(draft))  # it validates and its design holds, or this says why
+    except BaseException:
+        draft.unlink()
+        raise
+    draft.replace(path)
+    for line in authority_warnings(asm):
+        print(f"swarm init: WARNING: {line}", file=sys.stderr)
+    print(f"wrote {path}: {len(asm.ids)} agents, a ring graph, no obstacles yet; next: swarm design {path}, "
+          f"swarm sim {path}")
+    return 0
+
+
+def _cmd_scene(args: argparse.Namespace) -> int:
+    from swarm.view.render import SceneError, render_scene
+
+    path = args.recording / "recording.mcap" if args.recording.is_dir() else args.recording
+    if not path.is_file():
+        print(f"swarm scene: {path}: no such recording", file=sys.stderr)
+        return 2
+    out = args.out or path.with_name("scene.png")
+    try:
+        t = render_scene(path, out, args.at, args.title or "")
+    except (SceneError, RecordingError) as err:
+        print(f"swarm scene: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {out} (the scene at t = {t:.2f} s)")
     return 0
 
 
@@ -227,6 +274,14 @@ def _add_node_args(p: argparse.ArgumentParser, scenario: bool = True, session: b
         add_session_args(p)
 
 
+def _add_foxglove_arg(p: argparse.ArgumentParser) -> None:
+    from swarm.view.live import DEFAULT_PORT
+
+    p.add_argument("--foxglove", type=int, nargs="?", const=DEFAULT_PORT, metavar="PORT",
+                   help=f"serve the 3-D scene and the agents' series live to Foxglove on ws://127.0.0.1:PORT "
+                        f"(default {DEFAULT_PORT}; docs/viewing.md)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="swarm", description="Safe and stable formation control for vehicle swarms.")
@@ -238,9 +293,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="output directory (default runs/<scenario name>)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--paper-law", action="store_true",
-                   help="fly the scenario with the paper's law and nothing added (see README)")
+                   help="fly the scenario with the paper's law and nothing added (docs/real_rates.md)")
+    p.add_argument("--mcap", action="store_true",
+                   help="write the flight's view (3-D scene, per-agent series) into recording.mcap, as swarm run does")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_sim)
+
+    p = sub.add_parser("init", help="write a first scenario to start from: N agents from a block into a polygon")
+    p.add_argument("file", type=Path, help="the scenario file to write (its name: the file's stem)")
+    p.add_argument("--agents", type=int, default=4, help="how many agents (2 to 16, default 4)")
+    p.add_argument("--force", action="store_true", help="overwrite the file if it exists")
+    p.set_defaults(func=_cmd_init)
 
     p = sub.add_parser("design", help="print the gain design of a scenario and every condition checked")
     _add_scenario_args(p)
@@ -265,6 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "its role needs on the swarm's keys; the router denies the rest and raises an alarm "
                         "(docs/security.md)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    _add_foxglove_arg(p)
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("report", help="re-make metrics.json and plots of a networked run from its recording")
@@ -318,9 +382,20 @@ def build_parser() -> argparse.ArgumentParser:
                    "swarm/SWARM/alarm (swarm monitor shows it)")
     p.set_defaults(func=_node("swarm.runtime.router"))
 
+    p = sub.add_parser("scene", help="draw the 3-D scene of a recording from above, at one instant, into a PNG")
+    p.add_argument("recording", type=Path, help="a recording.mcap, or the run directory that has it")
+    p.add_argument("--at", type=float, help="flight time (s; default: the end)")
+    p.add_argument("--out", type=Path, help="the PNG (default: scene.png beside the recording)")
+    p.add_argument("--title", help="a title above the picture")
+    p.set_defaults(func=_cmd_scene)
+
     p = sub.add_parser("monitor", help="live view of a running swarm from any host that reaches its router")
     _add_node_args(p, scenario=False)
     p.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
+    _add_foxglove_arg(p)
+    p.add_argument("--scenario", type=Path, help="the scenario flown (with --foxglove: its obstacles, targets, graph)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="an override the run was made with (repeatable)")
     p.set_defaults(func=_node("swarm.runtime.monitor"))
 
     p = sub.add_parser("fault", help="inject a fault into a running wall-clock swarm run (docs/faults.md)")

@@ -89,7 +89,7 @@ def plot_barriers(series: TimeSeries, path: Path, title: str) -> None:
     _finish_time_plot(fig, ax, path, title, "min_l h_l(x_i) (m², or m in distance form)")
 
 
-PAPER_LAW_NOTE = "the paper's law settles at its reference model's equilibrium, not at x* (README, the control law)"
+PAPER_LAW_NOTE = "the paper's law settles at its reference model's equilibrium, not at x* (docs/paper.md)"
 
 
 def plot_formation_error(series: TimeSeries, path: Path, title: str, law: str = "default") -> None:

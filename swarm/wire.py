@@ -346,6 +346,32 @@ def observe_state(payload: bytes, sender: int) -> tuple[int, float, np.ndarray, 
     return _tick(k), _time(t), flat[:dims], flat[dims:2 * dims], status
 
 
+RECORD_FIELDS = {  # the fields of each kind's record, in order (the table above)
+    "state": ("version", "kind", "id", "k", "t", "status", "n", "vectors", "tracking"),
+    "cmd": ("version", "kind", "id", "k", "t", "vectors"),
+    "telemetry": ("version", "kind", "id", "k", "t", "ids", "vectors"),
+    "stats": ("version", "kind", "id", "counters"),
+    "status": ("version", "kind", "id", "t", "phase", "detail"),
+    "fault": ("version", "kind", "id", "table"),
+    "alarm": ("version", "kind", "id", "user", "action", "key", "count"),
+}
+_TIME_FIELD = {kind: fields.index("t") for kind, fields in RECORD_FIELDS.items() if "t" in fields}
+
+
+def flight_time(payload: bytes) -> float | None:
+    """The flight time (s) a state, command, telemetry or status message carries; None for a message
+    of another kind or one that cannot be read (nothing is checked beyond that field)."""
+    try:
+        doc = msgpack.unpackb(payload, raw=False)
+    except ValueError:  # msgpack's errors
+        return None
+    if type(doc) is not list or len(doc) < 2 or type(doc[1]) is not str or (at := _TIME_FIELD.get(doc[1])) is None \
+            or len(doc) <= at:
+        return None
+    t = doc[at]
+    return float(t) if type(t) in (int, float) and math.isfinite(t) else None
+
+
 def decode_command(payload: bytes, sender: int, m: int) -> CommandMsg:
     """Validate a command from agent ``sender``."""
     _, _, msg_id, k, t, raw = _record(payload, "cmd", 6, sender)

@@ -125,6 +125,17 @@ def wait_for_phase(recording: Path, vehicle: int, phase: str, timeout: float = 1
     pytest.fail(f"vehicle {vehicle} not in {phase} after {timeout} s")
 
 
+def write_recording(path: Path, entries: list[tuple[float, str, bytes]]) -> None:
+    """A recording of wire messages ``(t_wall s, key, payload)``, as the recorder writes it."""
+    from swarm.mcap_out import McapOut, wire_schema
+
+    with path.open("wb") as f:
+        out = McapOut(f)
+        for t, key, payload in entries:
+            out.log(key, wire_schema(key.rsplit("/", 1)[-1]), payload, int(t * 1e9), int(t * 1e9))
+        out.finish()
+
+
 def all_gone(pids: list[int], timeout: float = 10.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

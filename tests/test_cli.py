@@ -9,7 +9,7 @@ import msgpack
 import numpy as np
 import pytest
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, write_recording
 from swarm.scenario import load_scenario
 from swarm.wire import StateMsg, StatsMsg, encode_state, encode_stats
 
@@ -94,23 +94,25 @@ def test_bench_net_refuses_zero_repeats():
     assert proc.returncode == 2 and "--repeat: must be at least 1, not 0" in proc.stderr
 
 
-def recording(*entries: list) -> bytes:
-    return b"".join(msgpack.packb(entry, use_bin_type=True) for entry in entries)
-
-
 @pytest.mark.timeout(60)
 def test_report_of_a_recording_it_cannot_read_exits_2_naming_why(tmp_path: Path):
     (tmp_path / "scenario.json").write_text(load_scenario(RING).model_dump_json())
     old = msgpack.packb({"v": 2, "kind": "state", "id": 1, "k": 0, "t": 0.0})  # a schema-2 map
     other_n = encode_state(StateMsg(1, 0, 0.0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(2), np.zeros(16), 0))
     stats = encode_stats(StatsMsg(1, {"ticks": 1}))  # readable: not enough for a report
-    cases = [(recording([0.0, "swarm/s/agent/1/state", old]), "none of its agents' state messages could be read "
-                                                               "({'not_a_record': 1})"),
-             (recording([0.0, "swarm/s/agent/1/state", other_n], [0.1, "swarm/s/agent/1/stats", stats]), "({'bad_n': 1})"),
-             (recording([0.0, "swarm/s/agent/1/stats", stats]) + b"\xc1", "entry 1 is not msgpack"),
-             (recording([0.0, "swarm/s/agent/1/stats"]), "entry 0 is not [t_wall, key, payload]")]
+    path = tmp_path / "recording.mcap"
+    write_recording(path, [(0.0, "swarm/s/agent/1/stats", stats)] * 50)
+    whole = path.read_bytes()
+    cases = [([(0.0, "swarm/s/agent/1/state", old)], "none of its agents' state messages could be read "
+                                                     "({'not_a_record': 1})"),
+             ([(0.0, "swarm/s/agent/1/state", other_n), (0.1, "swarm/s/agent/1/stats", stats)], "({'bad_n': 1})"),
+             (b"a msgpack stream, not MCAP", "not an MCAP recording (InvalidMagic at byte 8)"),
+             (whole[:40] + bytes(200) + whole[240:], "not an MCAP recording")]  # a chunk that is not one
     for data, expected in cases:
-        (tmp_path / "recording.msgpack").write_bytes(data)
+        if isinstance(data, bytes):
+            path.write_bytes(data)
+        else:
+            write_recording(path, data)
         proc = swarm("report", str(tmp_path))
         assert proc.returncode == 2 and expected in proc.stderr, proc.stderr
         assert "Traceback" not in proc.stderr

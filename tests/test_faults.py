@@ -38,7 +38,7 @@ def fly(name: str, tmp_path: Path, *extra: str) -> dict:
 
 
 def fault_events(run_dir: Path) -> list[list]:
-    return [e for e in run_events(run_dir / "recording.msgpack") if e[1] == "fault"]
+    return [e for e in run_events(run_dir / "recording.mcap") if e[1] == "fault"]
 
 
 def off_fault_free_track(run_dir: Path, agents: list[int]) -> float:
@@ -50,7 +50,7 @@ def off_fault_free_track(run_dir: Path, agents: list[int]) -> float:
 
 
 def counters_of(run_dir: Path, agent: int) -> dict:
-    stats = [decode_stats(payload, agent).counters for _, key, payload in read_recording(run_dir / "recording.msgpack")
+    stats = [decode_stats(payload, agent).counters for _, key, payload in read_recording(run_dir / "recording.mcap")
              if agent_of_key(key, "stats") == agent]
     assert len(stats) >= 1
     return stats[-1]
@@ -104,14 +104,14 @@ def test_an_agent_killed_for_good_leaves_its_vehicle_held_and_the_others_reach_t
     for a, i in enumerate(asm.ids):
         if i != 3:
             assert np.linalg.norm(final[i] - asm.targets[a]) < 0.05, i  # m
-    run, _ = series_from_recording(asm, tmp_path / "recording.msgpack")
+    run, _ = series_from_recording(asm, tmp_path / "recording.mcap")
     at_kill = run.x[140, asm.ids.index(3)]  # its last states, just before the kill at tick ~150
     assert np.linalg.norm(final[3] - at_kill) < 1.0  # held where it was (m), not drifted off
 
 
 def test_a_frozen_agent_resumes_and_the_formation_comes_back(tmp_path):
     m = fly("agent_freeze", tmp_path)
-    events = [e[1:3] for e in run_events(tmp_path / "recording.msgpack")]
+    events = [e[1:3] for e in run_events(tmp_path / "recording.mcap")]
     assert ["fault", "agent_freeze"] in events and ["agent 3", "resumed"] in events
     assert m["safe"] and m["final_formation_error"] < 0.05 and m["gap_ticks"]["3"] > 100  # 3 s frozen
     assert off_fault_free_track(tmp_path, [1, 2, 4]) < 1.0  # m: it rejoins after its gap (measured 0.85 m)
@@ -129,7 +129,7 @@ def test_a_killed_gateway_is_restarted_and_the_plant_answers_it(tmp_path):
 @pytest.mark.parametrize("mode", ["peer", "client"])
 def test_a_restarted_router_is_reconnected_to(tmp_path, mode):
     m = fly("router_restart", tmp_path, "--mode", mode)
-    events = run_events(tmp_path / "recording.msgpack")
+    events = run_events(tmp_path / "recording.mcap")
     assert [e[1:3] for e in events if e[1] == "router"] == [["router", "restarted"], ["router", "ready"]]
     assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05
     gaps = m["gap_ticks"].values()
@@ -138,7 +138,7 @@ def test_a_restarted_router_is_reconnected_to(tmp_path, mode):
     else:  # clients: nothing flows until they are back; the router was gone 2 s and took ~0.7 s to start
         assert all(gap > 50 for gap in gaps)
         ready = next(e[0] for e in events if e[1:3] == ["router", "ready"])
-        back = min(t for t, key, _ in read_recording(tmp_path / "recording.msgpack")
+        back = min(t for t, key, _ in read_recording(tmp_path / "recording.mcap")
                    if t > ready and key.endswith("/telemetry"))
         assert back - ready < 3.0  # s: generous; docs/faults.md has the measured figure
 
@@ -151,11 +151,11 @@ def telemetry_gap(recording: Path, after: float) -> float:
 
 def test_with_two_routers_clients_move_to_the_second_when_the_first_dies(tmp_path):
     m = fly("router_failover", tmp_path, "--mode", "client")
-    events = run_events(tmp_path / "recording.msgpack")
+    events = run_events(tmp_path / "recording.mcap")
     killed = next(e[0] for e in events if e[1:3] == ["fault", "router_restart"])
     assert [e[1:3] for e in events if e[1].startswith("router")] == [["router", "restarted"], ["router", "ready"]]
     assert m["safe"] and m["min_h"] > 0.0 and m["final_formation_error"] < 0.05
-    assert telemetry_gap(tmp_path / "recording.msgpack", killed - 1.0) < 1.0  # s: no single point of failure
+    assert telemetry_gap(tmp_path / "recording.mcap", killed - 1.0) < 1.0  # s: no single point of failure
 
 
 def test_a_silent_vehicle_is_held_and_its_agent_steps_again_when_it_reports(tmp_path):
@@ -185,10 +185,13 @@ def swarm_fault(router: str, *words: str) -> subprocess.CompletedProcess:
 
 
 def test_swarm_fault_injects_into_a_running_swarm_and_refuses_what_it_has_not(tmp_path):
-    proc = start_run(SCENARIOS / "rates" / "ring_50hz.toml", tmp_path, "--clock", "wallclock", "--quiet")
+    proc = start_run(SCENARIOS / "rates" / "ring_50hz.toml", tmp_path, "--clock", "wallclock", "--quiet",
+                     "--set", "simulation.duration=30")
     router, pids = wait_started(proc)
-    wait_for_flight_time(tmp_path / "recording.msgpack", 2.0)
-    drop = swarm_fault(router, "link_loss", "edge=[2, 3]", "fraction=1.0", "duration=6.0")
+    wait_for_flight_time(tmp_path / "recording.mcap", 2.0)
+    # the loss outlasts agent 3's restart however slow the host is to start it (each swarm fault, and the
+    # restarted agent, start a Python process and a Zenoh session: seconds on a loaded host)
+    drop = swarm_fault(router, "link_loss", "edge=[2, 3]", "fraction=1.0", "duration=12.0")
     kill = swarm_fault(router, "agent_kill", "agent=3", "restart_after=1.0")  # it comes back while 2-3 is down
     stranger = swarm_fault(router, "agent_kill", "agent=9")
     typo = swarm_fault(router, "link_loss", "edge=[1, 2]", "fractoin=0.5")
@@ -196,7 +199,7 @@ def test_swarm_fault_injects_into_a_running_swarm_and_refuses_what_it_has_not(tm
     assert code == 0, err[-3000:]
     assert all_gone(pids)
     assert kill.returncode == 0 and "taken: agent_kill 3, restart after 1 s" in kill.stdout, kill.stderr
-    assert drop.returncode == 0 and "taken: link_loss 2-3 100% for 6 s" in drop.stdout, drop.stderr
+    assert drop.returncode == 0 and "taken: link_loss 2-3 100% for 12 s" in drop.stdout, drop.stderr
     assert stranger.returncode == 1 and "agent: 9 is not an agent id" in stranger.stderr
     assert typo.returncode == 2 and "fractoin: Extra inputs are not permitted" in typo.stderr
     m = json.loads((tmp_path / "metrics.json").read_text())

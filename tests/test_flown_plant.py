@@ -53,7 +53,7 @@ def _run_with(tmp_path, *sets: str, timeout: float = 200) -> tuple[int, str, dic
     _, pids = wait_started(proc)
     code, _, err = finish(proc, timeout)
     assert all_gone(pids)
-    return code, err, vehicle_phases(tmp_path / "recording.msgpack"), pids
+    return code, err, vehicle_phases(tmp_path / "recording.mcap"), pids
 
 
 def _failed_run(tmp_path, setting: str) -> tuple[str, dict]:
@@ -125,7 +125,7 @@ def test_the_monitor_shows_phases_and_an_agent_killed_mid_flight_is_restarted_an
     its metrics."""
     proc = start_run(COPTER_PLANT, tmp_path, "--set", "simulation.duration=60", "--quiet")
     router, pids = wait_started(proc)
-    recording = tmp_path / "recording.msgpack"
+    recording = tmp_path / "recording.mcap"
     wait_for_phase(recording, 3, "formation")
     monitor = subprocess.run([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "sitl_copter_4_plant",
                               "--connect", router, "--seconds", "3"], capture_output=True, text=True, timeout=60)
@@ -153,7 +153,7 @@ def test_an_agent_killed_mid_flight_under_supervision_stop_ends_the_run_and_all_
     proc = start_run(COPTER_PLANT, tmp_path, "--set", "simulation.duration=60", "--set", 'supervision.agents="stop"',
                      "--quiet")
     _, pids = wait_started(proc)
-    recording = tmp_path / "recording.msgpack"
+    recording = tmp_path / "recording.mcap"
     wait_for_phase(recording, 3, "formation")
     os.kill(pids[-2], signal.SIGKILL)
     code, _, err = finish(proc, 200)

@@ -21,14 +21,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # the dialect the l
 
 from swarm.control.sensed import SensedAgents
 from swarm.mavlink_udp import VELOCITY_ONLY_MASK, parse_datagram
+from swarm.recording import RecordingError, read_recording
 from swarm.scenario import ScenarioError, parse_scenario
 from swarm.fault_spec import LINK_KINDS, PROCESS_KINDS, parse_fault
 from swarm.wire import (MAX_DETAIL, PHASES, SCHEMA_VERSION, CommandMsg, DenialMsg, Rejected, StateMsg, StatsMsg,
                         TelemetryMsg, VehicleStatusMsg, decode_command, decode_denial, decode_fault, decode_state,
                         decode_stats, decode_status, decode_telemetry, encode_command, encode_denial, encode_fault,
-                        encode_state, encode_stats, encode_status, encode_telemetry, observe_state)
+                        encode_state, encode_stats, encode_status, encode_telemetry, flight_time, observe_state)
 
-from conftest import SCENARIOS
+from conftest import SCENARIOS, write_recording
 
 EXAMPLES = int(os.environ.get("SWARM_FUZZ_EXAMPLES", "1000"))  # the full campaign: 10000 (docs/faults.md)
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
@@ -191,6 +192,37 @@ def test_the_corpus_keeps_its_outcomes():
         assert len(entries) >= 5, name
         for payload, expected in entries:
             assert outcome(name, bytes.fromhex(payload)) == expected, (name, payload)
+
+
+TIMED = {"state": 4, "cmd": 4, "telemetry": 4, "status": 3}  # where the record keeps its flight time
+
+
+@pytest.mark.timeout(300)
+def test_the_recorders_flight_time_never_raises_and_reads_what_the_decoders_read():
+    @FUZZ
+    @given(st.sampled_from(sorted(VALID)).flatmap(payloads))
+    def run(payload):
+        t = flight_time(payload)
+        assert t is None or (type(t) is float and math.isfinite(t))
+
+    run()
+    for kind, payload in VALID.items():
+        assert flight_time(payload) == (msgpack.unpackb(payload)[TIMED[kind]] if kind in TIMED else None), kind
+
+
+@FUZZ
+@given(st.binary(max_size=300), st.integers(0, 2000))
+def test_a_recording_of_any_bytes_is_read_or_refused_by_name(tmp_path_factory, noise, at):
+    path = tmp_path_factory.mktemp("rec") / "recording.mcap"
+    write_recording(path, [(0.1 * k, f"swarm/s/agent/{k % 3}/stats", VALID["stats"]) for k in range(40)])
+    whole = path.read_bytes()
+    path.write_bytes(whole[:at] + noise + whole[at + len(noise):])
+    try:
+        entries = list(read_recording(path))
+    except RecordingError as err:
+        assert str(path) in str(err)
+        return
+    assert all(type(t) is float and type(key) is str and type(payload) is bytes for t, key, payload in entries)
 
 
 MESSAGES = (mavlink.MAVLink_heartbeat_message(2, 3, 0, 0, 4, 3),

@@ -13,8 +13,8 @@ CAP = 40_000  # bytes: segments of 10 kB
 
 @pytest.mark.timeout(60)
 def test_a_recording_keeps_its_newest_messages_and_every_event_within_its_cap(tmp_path):
-    path = tmp_path / "recording.msgpack"
-    path.with_name("recording.msgpack.7").write_bytes(b"another run's")  # a run's segments are its own
+    path = tmp_path / "recording.mcap"
+    path.with_name("recording.7.mcap").write_bytes(b"another run's")  # a run's segments are its own
     with lone_session() as session:
         rec = Recorder(session, "t", path, ("agent/*/state",), cap_bytes=CAP)
         rec.note("agent 3", "exited", "status -9")

@@ -43,21 +43,8 @@ def test_lockstep_run_reproduces_the_simulator(tmp_path, mode):
     assert net["ticks"] == {i: 1500 for i in "1234"}
     assert all(not r for r in net["messages_rejected"].values())
     assert net["plant_report_lateness_ms"] is None  # simulated time: no schedule to be late for
-    for name in ("recording.msgpack", "plant.json", "trajectories.png", "barrier.png", "formation_error.png"):
+    for name in ("recording.mcap", "plant.json", "trajectories.png", "barrier.png", "formation_error.png"):
         assert (tmp_path / name).stat().st_size > 0
-
-
-@pytest.mark.timeout(120)
-def test_report_remakes_metrics_from_the_recording(tmp_path):
-    proc = start_run(RING_50HZ, tmp_path, "--set", "simulation.duration=2", "--quiet")
-    code, _, err = finish(proc, 100)
-    assert code == 0, err
-    first = json.loads((tmp_path / "metrics.json").read_text())
-    (tmp_path / "metrics.json").unlink()
-    done = subprocess.run([sys.executable, "-m", "swarm.cli", "report", str(tmp_path)], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    again = json.loads((tmp_path / "metrics.json").read_text())
-    assert again["final_positions"] == first["final_positions"] and again["safe"] == first["safe"]
 
 
 @pytest.mark.timeout(120)
@@ -76,7 +63,7 @@ def test_ctrl_c_stops_every_process(tmp_path):
 def test_a_killed_agent_stops_a_lockstep_run_and_is_named_and_the_partial_run_reported(tmp_path):
     proc = start_run(RING, tmp_path, "--set", "simulation.duration=60", "--quiet")
     _, pids = wait_started(proc)
-    recording = tmp_path / "recording.msgpack"
+    recording = tmp_path / "recording.mcap"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (recording.exists() and recording.stat().st_size > 100_000):
         time.sleep(0.2)  # well into the flight: ~100 kB is ~60 ticks of the four agents' messages

@@ -122,7 +122,7 @@ def _age_limit_chain(tmp_path: Path, variable: str, *extra: str) -> float:
     env = {**os.environ, variable: sitl(variable)}
     proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", *extra, env=env)
     _, pids = wait_started(proc)
-    recording = tmp_path / "recording.msgpack"
+    recording = tmp_path / "recording.mcap"
     wait_for_phase(recording, 1, "formation")
     time.sleep(8.0)  # up to speed
     agent_1 = pids[-2]  # router, two SITL, gateway, then the agents in id order
@@ -163,7 +163,7 @@ def test_a_sitl_vehicle_that_stops_answering_is_reported_lost_then_heard_again_a
     env = {**os.environ, ARDUCOPTER_ENV: sitl(ARDUCOPTER_ENV)}
     proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", env=env)
     _, pids = wait_started(proc)
-    recording = tmp_path / "recording.msgpack"
+    recording = tmp_path / "recording.mcap"
     wait_for_phase(recording, 1, "formation")
     time.sleep(4.0)
     sitl_1 = pids[1]  # router, then the SITL instances in id order
@@ -200,7 +200,7 @@ def test_arducopter_sitl_refusing_to_arm_is_an_error_with_its_reason_and_nothing
                          r"the autopilot said: ([^\n]*)", gateway)
     assert refused, gateway[-3000:]
     assert all("Battery 1 below minimum arming voltage" in said for _, _, said in refused)
-    phases = vehicle_phases(tmp_path / "recording.msgpack")
+    phases = vehicle_phases(tmp_path / "recording.mcap")
     assert all("takeoff" not in phases[v]["phases"] and phases[v]["final"] in ("failed", "landed") for v in ("1", "2"))
 
 
@@ -251,7 +251,7 @@ def test_an_arducopter_sitl_with_another_system_id_is_an_error_naming_both_ids(t
     gateway = (tmp_path / "run" / "logs" / "gateway.log").read_text()
     assert f"vehicle 2 on {links[1]}" in gateway
     assert "the autopilot's HEARTBEAT has system id 9, the scenario expects 2" in gateway
-    phases = vehicle_phases(tmp_path / "run" / "recording.msgpack")
+    phases = vehicle_phases(tmp_path / "run" / "recording.mcap")
     assert phases["2"]["final"] == "failed" and "takeoff" not in phases["1"]["phases"]
 
 
@@ -263,7 +263,7 @@ def test_an_agent_killed_mid_flight_holds_its_arducopter_until_it_is_restarted(t
     env = {**os.environ, ARDUCOPTER_ENV: sitl(ARDUCOPTER_ENV)}
     proc = start_run(SCENARIOS / "sitl" / "straight_2.toml", tmp_path, "--quiet", env=env)
     _, pids = wait_started(proc)
-    recording = tmp_path / "recording.msgpack"
+    recording = tmp_path / "recording.mcap"
     wait_for_phase(recording, 2, "formation")
     time.sleep(5.0)  # mid-leg, at speed
     os.kill(pids[-1], signal.SIGKILL)  # router, two SITL, gateway, then the agents in id order

@@ -84,5 +84,6 @@ def test_lockstep_across_two_hosts_reproduces_the_simulator(two_hosts, nodes, tm
     recorded = json.loads((tmp_path / "metrics.json").read_text())  # swarm record's report of the same flight
     assert recorded["run"]["completed"] and recorded["safe"]
     assert recorded["messages_received"].keys() == {"1", "2", "3", "4"}
+    assert recorded["ticks"] == {i: 100 for i in "1234"}  # the whole flight (2 s at 50 Hz), to the closing counters
     if secure:  # nothing any process of the swarm does was denied
         assert "access control denied" not in next(tmp_path.glob("*router*.log")).read_text(errors="replace")

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Host A: Zenoh router, bundled plant (MAVLink on loopback), gateway and the recorder, lockstep clock;
-# once the flight is over, OUT (default runs/two_host) holds the run: plant.json, recording.msgpack,
+# once the flight is over, OUT (default runs/two_host) holds the run: plant.json, recording.mcap,
 # metrics.json and the plots (swarm report OUT makes them again).
 # usage: host_a.sh SCENARIO A_ADDRESS [PORTS]      (paths relative to where it is started)
 # SECURE_DIR=DIR (made by `swarm secure SCENARIO --router tcp/A:7447 --out DIR`): a secured swarm -

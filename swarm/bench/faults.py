@@ -57,7 +57,7 @@ def track_deviation(scenario: Scenario, run_dir: Path) -> tuple[np.ndarray, np.n
     it at the same tick, shape (K, N) (m; NaN at a tick the recording does not hold)."""
     free_asm = assemble(scenario.model_copy(update={"faults": []}))
     free = simulate(free_asm).series
-    run, _ = series_from_recording(assemble(scenario), run_dir / "recording.msgpack")
+    run, _ = series_from_recording(assemble(scenario), run_dir / "recording.mcap")
     ticks = min(len(run.t), len(free.t))
     return free.t[:ticks], np.linalg.norm(run.x[:ticks] - free.x[:ticks], axis=-1)
 

@@ -98,7 +98,7 @@ def recoveries(scenario_path: Path, run_dir: Path) -> list[dict[str, Any]]:
     """Each fault of the run, and how long after its end the formation was back on target."""
     scenario = load_scenario(scenario_path)
     asm = assemble(scenario)
-    series, _ = series_from_recording(asm, run_dir / "recording.msgpack")
+    series, _ = series_from_recording(asm, run_dir / "recording.mcap")
     error = np.linalg.norm(series.x - asm.targets, axis=-1).max(axis=1)
     rows = []
     faults = list(scenario.faults)
@@ -137,8 +137,8 @@ def bench_soak(minutes: float, every: float, cap_mb: float, workdir: Path | None
         out: dict[str, Any] = {"machine_before": before, "minutes": minutes, "every_s": every, "status": status}
         if status == 0:
             metrics = json.loads((run_dir / "metrics.json").read_text())
-            size = sum(p.stat().st_size for p in [*segment_paths(run_dir / "recording.msgpack"),
-                                                  run_dir / "recording.msgpack"])
+            size = sum(p.stat().st_size for p in [*segment_paths(run_dir / "recording.mcap"),
+                                                  run_dir / "recording.mcap"])
             out.update({"faults": recoveries(path, run_dir), "rss": rss_growth(samples),
                         "recording_mib": round(size / 2**20, 1), "cap_mib": round(cap / 2**20, 1),
                         "safe": metrics["safe"], "min_h": round(metrics["min_h"], 3),

@@ -1,6 +1,6 @@
 """Gradient adaptive laws theta_k' = -Gamma_k Omega phi_k^T (eqs. adaptation, theta_dot_2_mod).
 
-Two optional robustifications make the law usable at real sampling rates (DESIGN, README):
+Two optional robustifications make the law usable at real sampling rates (docs/real_rates.md):
 
 - normalisation: theta' = -Gamma Omega phi^T / (1 + phi^T phi / m0^2), which bounds the step the
   law can take in one control period whatever the size of the regressor (absolute positions of

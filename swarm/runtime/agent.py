@@ -449,7 +449,9 @@ class AgentNode:
                 "commands_clipped": c.clipped_commands, "parameter_projections": c.projections}
 
     def close(self) -> None:
-        self.stats_pub.put(encode_stats(StatsMsg(self.id, self.stats())))
+        """Publish the closing counters (``closed``: 1, so that an observer tells them from the live
+        ones: ``swarm record`` ends on them) and undeclare everything."""
+        self.stats_pub.put(encode_stats(StatsMsg(self.id, {**self.stats(), "closed": 1})))
         for handle in self.handles:
             handle.undeclare()
 

@@ -43,6 +43,7 @@ from swarm.runtime.session import open_session, session_config
 from swarm.runtime.sitl import SitlError, sitl_instances
 from swarm.scenario import Scenario
 from swarm.supervision_spec import SupervisionSpec
+from swarm.view.live import LiveView
 from swarm.wire import (Rejected, TelemetryMsg, alarm_key, decode_denial, decode_status, decode_telemetry, status_key,
                         telemetry_key)
 
@@ -132,7 +133,7 @@ def _start_vehicles(launch: Launch, scenario: Scenario, common: list[str], clock
 def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run_dir: Path, clock: str | None,
               quiet: bool = False, every_second: Callable[[dict[str, int]], None] | None = None,
               record: bool = True, session_mode: str = "auto", secure: bool = False,
-              recording_cap: int = DEFAULT_CAP_BYTES) -> int:
+              recording_cap: int = DEFAULT_CAP_BYTES, foxglove: int | None = None) -> int:
     """One networked run; returns the exit status (0 = completed, 2 = the scenario cannot run so).
 
     ``clock`` is ``lockstep`` or ``wallclock``; None takes lockstep for the paper's bare plant and
@@ -147,7 +148,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
     ``auto`` (:func:`swarm.runtime.topology.session_mode`). ``secure`` authenticates every process
     with its own password and lets each do only what its role needs (:mod:`swarm.runtime.secure`;
     clients of the router, which enforces it and raises an alarm for each denial). ``recording_cap``
-    bounds the recording (bytes; :mod:`swarm.recording`: the oldest segments go). A completed run whose agents missed more
+    bounds the recording (bytes; :mod:`swarm.recording`: the oldest segments go). ``foxglove``: serve the
+    view live on this loopback port too (:mod:`swarm.view.live`; 0: any free port). A completed run whose agents missed more
     than 1 % of their ticks gets a warning on stderr, quiet or not (:mod:`swarm.runtime.overload`).
     """
     asm = assemble(scenario)
@@ -211,8 +213,12 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         own = session_config("peer", routers) if files is None else \
             session_config("client", routers, config_file=files.of("launcher"))
         with open_session(own) as session:
-            rec = Recorder(session, swarm, run_dir / "recording.msgpack", RECORDED_KINDS if record else COUNTERS_KINDS,
-                           recording_cap)
+            viewer = None if foxglove is None else LiveView(foxglove)
+            if viewer is not None:
+                print(f"foxglove: ws://127.0.0.1:{viewer.port} (layout deploy/foxglove/swarm_layout.json)",
+                      file=sys.stderr, flush=True)
+            rec = Recorder(session, swarm, run_dir / "recording.mcap", RECORDED_KINDS if record else COUNTERS_KINDS,
+                           recording_cap, asm, viewer)
             live = LiveFaults(session, swarm, scenario) if clock == "wallclock" and record else None
             alarms = session.declare_subscriber(alarm_key(swarm), lambda sample: _print_alarm(bytes(sample.payload)))
             try:
@@ -239,6 +245,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 time.sleep(0.2)
                 rec.note("run", "completed" if status == 0 else "ended", ended)
                 rec.close()
+                if viewer is not None:
+                    viewer.close()
     finally:
         launch.stop_all()
         signal.signal(signal.SIGINT, previous)
@@ -254,7 +262,7 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
         keys = ("safe", "min_h", "final_formation_error", "settled_formation_error", "min_interagent_distance",
                 "qp_infeasible", "missed_ticks")
         print(json.dumps({k: metrics[k] for k in keys}, indent=2))
-        print(f"wrote {run_dir}/metrics.json, recording.msgpack, plots; logs in {run_dir}/logs")
+        print(f"wrote {run_dir}/metrics.json, recording.mcap, plots; logs in {run_dir}/logs")
     if status != 0:
         print(f"swarm run: the run did not complete ({ended}): metrics.json covers it up to there", file=sys.stderr,
               flush=True)

@@ -12,7 +12,8 @@ On a terminal the table is redrawn in place; otherwise (a pipe, a log, CI) it is
 second. An agent not heard from for :data:`SILENT_S` is marked silent, not shown as it last was.
 The swarm's name (``--swarm``) is the scenario's name with ``/`` replaced by ``_``, as ``swarm run``
 prints it. A monitor that reaches neither a router nor a peer within :data:`CONNECT_S` says so and
-exits 1.
+exits 1. ``--foxglove [PORT]`` (with ``--scenario``) also serves the 3-D scene and the agents' series
+live to Foxglove (:mod:`swarm.view.live`).
 """
 
 from __future__ import annotations
@@ -29,7 +30,11 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from swarm.assembly import assemble
 from swarm.runtime.session import config_from_args, open_session
+from swarm.scenario import load_scenario
+from swarm.view.live import LiveView
+from swarm.view.live_feed import LiveFeed
 from swarm.wire import (DenialMsg, Rejected, VehicleStatusMsg, agent_of_key, alarm_key, decode_denial, decode_stats,
                         decode_status, gateway_stats_key, observe_state, vehicle_of_key)
 
@@ -109,6 +114,11 @@ def main(args: argparse.Namespace) -> int:
         except Rejected as err:
             rejected[err.reason] += 1
 
+    if args.foxglove is not None and args.scenario is None:
+        print("swarm monitor: --foxglove needs --scenario (the scenario flown: its obstacles, targets and graph)",
+              file=sys.stderr)
+        return 2
+    asm = None if args.foxglove is None else assemble(load_scenario(args.scenario, args.overrides))
     end = None if args.seconds is None else time.monotonic() + args.seconds
     redraw = sys.stdout.isatty()
     with open_session(config_from_args(args)) as session:
@@ -117,6 +127,11 @@ def main(args: argparse.Namespace) -> int:
             print(f"swarm monitor: reached no router or peer at {where} within {CONNECT_S:g} s: nothing to monitor",
                   file=sys.stderr, flush=True)
             return 1
+        viewer = None if asm is None else LiveView(args.foxglove)
+        feed = None if viewer is None or asm is None else LiveFeed(session, args.swarm, asm, viewer)
+        if viewer is not None:
+            print(f"foxglove: ws://127.0.0.1:{viewer.port} (layout deploy/foxglove/swarm_layout.json)", file=sys.stderr,
+                  flush=True)
         subs = [session.declare_subscriber(f"swarm/{args.swarm}/agent/*/state",
                                            keep(lambda key: agent_of_key(key, "state"), observe_state, latest, state_heard)),
                 session.declare_subscriber(f"swarm/{args.swarm}/vehicle/*/status",
@@ -152,4 +167,8 @@ def main(args: argparse.Namespace) -> int:
         finally:
             for sub in subs:
                 sub.undeclare()
+            if feed is not None:
+                feed.close()
+            if viewer is not None:
+                viewer.close()
     return 0

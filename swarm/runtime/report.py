@@ -1,7 +1,7 @@
 """Metrics and plots of a networked run, from its recording (``swarm report DIR``).
 
 A run directory holds ``scenario.json`` (the validated scenario with every override applied),
-``recording.msgpack``, ``plant.json`` (the plant's truth: final state and minima over every
+``recording.mcap``, ``plant.json`` (the plant's truth: final state and minima over every
 integration step) and, after the report, ``metrics.json`` and the plots.
 """
 
@@ -128,9 +128,9 @@ def vehicle_phases(path: Path) -> dict[str, dict[str, Any]]:
 
 def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSeries]:
     """metrics.json of a run (the ``swarm sim`` schema plus the networked counters)."""
-    series, stats = series_from_recording(asm, run_dir / "recording.msgpack")
+    series, stats = series_from_recording(asm, run_dir / "recording.mcap")
     if not len(series.t):
-        raise RecordingError(f"{run_dir / 'recording.msgpack'}: no agent's state: the swarm never flew")
+        raise RecordingError(f"{run_dir / 'recording.mcap'}: no agent's state: the swarm never flew")
     truth = read_truth(run_dir)
     ids = [str(i) for i in asm.ids]
     if truth is not None:
@@ -158,9 +158,9 @@ def run_metrics(asm: Assembly, run_dir: Path) -> tuple[dict[str, Any], TimeSerie
     metrics["law"] = s.controller.law
     metrics["plant_report_lateness_ms"] = plant_lateness(truth)
     metrics.update(network_counters(asm, stats))
-    metrics["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
-    metrics["run"] = run_outcome(run_dir / "recording.msgpack")
-    metrics.update(rejections(run_dir / "recording.msgpack"))
+    metrics["vehicles"] = vehicle_phases(run_dir / "recording.mcap")
+    metrics["run"] = run_outcome(run_dir / "recording.mcap")
+    metrics.update(rejections(run_dir / "recording.mcap"))
     return metrics, series
 
 
@@ -222,12 +222,12 @@ def write_counters(run_dir: Path) -> dict[str, Any]:
     """metrics.json with the networked counters only (a run recorded without its data messages) and
     the plant's report lateness."""
     asm = assemble(load_run_scenario(run_dir))
-    _, stats = series_from_recording(asm, run_dir / "recording.msgpack")
+    _, stats = series_from_recording(asm, run_dir / "recording.mcap")
     counters = network_counters(asm, stats)
     counters["plant_report_lateness_ms"] = plant_lateness(read_truth(run_dir))
-    counters["vehicles"] = vehicle_phases(run_dir / "recording.msgpack")
-    counters["run"] = run_outcome(run_dir / "recording.msgpack")
-    counters.update(rejections(run_dir / "recording.msgpack"))
+    counters["vehicles"] = vehicle_phases(run_dir / "recording.mcap")
+    counters["run"] = run_outcome(run_dir / "recording.mcap")
+    counters.update(rejections(run_dir / "recording.mcap"))
     (run_dir / "metrics.json").write_text(json.dumps(counters, indent=2) + "\n")
     return counters
 

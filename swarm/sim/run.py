@@ -12,6 +12,7 @@ from swarm.assembly import Assembly
 from swarm.control.design import reference_equilibrium
 from swarm.metrics import compute_metrics
 from swarm.outcome import outcome_metrics
+from swarm.view.flight_mcap import write_flight_mcap
 from swarm.plots import plot_run
 from swarm.sim.simulator import SimResult, simulate
 
@@ -39,13 +40,16 @@ def metrics_of(asm: Assembly, result: SimResult) -> dict[str, Any]:
 
 
 def run_simulation(asm: Assembly, out_dir: Path, progress: Callable[[float, np.ndarray, np.ndarray], None] | None = None,
-                   plots: bool = True) -> dict[str, Any]:
-    """Simulate and write every artefact into ``out_dir`` (created if needed); returns the metrics."""
+                   plots: bool = True, mcap: bool = False) -> dict[str, Any]:
+    """Simulate and write every artefact into ``out_dir`` (created if needed); returns the metrics.
+    ``mcap``: the view of the flight too (``recording.mcap``, :mod:`swarm.view.flight_mcap`)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     result = simulate(asm, progress)
     metrics = metrics_of(asm, result)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     result.series.save(out_dir / "timeseries.npz")
+    if mcap:
+        write_flight_mcap(asm, result.series, out_dir / "recording.mcap")
     if plots:
         plot_run(result.series, asm.barriers, list(asm.graph.edges), out_dir, asm.scenario.name, asm.scenario.controller.law)
     return metrics
