@@ -139,6 +139,8 @@ def test_monitor_against_a_dead_endpoint_says_so_and_fails():
     proc = swarm("monitor", "--swarm", "nobody", "--connect", endpoint, "--seconds", "5", timeout=40)
     assert proc.returncode == 1, proc.stderr
     assert f"reached no router or peer at {endpoint}" in proc.stderr and "agents" not in proc.stdout
+    proc = swarm("monitor", "--swarm", "nobody", "--connect", endpoint, "--foxglove", timeout=40)
+    assert proc.returncode == 2 and "--foxglove needs --scenario" in proc.stderr, proc.stderr
 
 
 @pytest.mark.timeout(150)
