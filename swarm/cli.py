@@ -47,6 +47,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     from swarm.assembly import assemble
     from swarm.authority_check import authority_warnings
     from swarm.fault_spec import LINK_KINDS, describe
+    from swarm.progress import Progress
     from swarm.sim.run import run_simulation
 
     scenario = load_scenario(args.scenario, args.overrides)
@@ -55,6 +56,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"swarm sim: WARNING: {line}", file=sys.stderr)
     out = args.out or Path("runs") / asm.scenario.name.replace("/", "_")
 
+    bar = Progress()
+
     def progress(t: float, x: np.ndarray, min_h: np.ndarray) -> None:
         err = float(np.linalg.norm(x - asm.targets, axis=-1).max())
         h = asm.barriers.value(x)
@@ -62,7 +65,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         if h.size:  # the agent nearest an obstacle now, and the lowest h of the run so far (every plant step)
             nearest = int(np.argmin(h.min(axis=-1)))
             clearance = f"   min h {float(h.min()):8.4f} (agent {asm.ids[nearest]}), lowest so far {float(min_h.min()):.4f}"
-        print(f"  t = {t:6.1f} s   formation error {err:8.4f} m{clearance}", flush=True)
+        bar.show(f"  t = {t:6.1f} s   formation error {err:8.4f} m{clearance}")
 
     if not args.quiet:
         print(f"simulating {asm.scenario.name} ({len(asm.ids)} agents, law {asm.scenario.controller.law}, "
@@ -72,6 +75,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(f"swarm sim: flying without the faults that act on processes and vehicles ({'; '.join(unsimulated)}): "
               f"swarm run applies them", file=sys.stderr)
     metrics = run_simulation(asm, out, None if args.quiet else progress, plots=not args.no_plots, mcap=args.mcap)
+    bar.end()
     keys = ("safe", "converged", "stalled", "min_h", "collided_agents", "final_formation_error", "settled_formation_error",
             "final_equilibrium_error", "settle_time_5pct", "min_interagent_distance", "max_command_speed", "qp_solves", "qp_infeasible",
             "diverged", "wall_time_s")

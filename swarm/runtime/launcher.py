@@ -29,6 +29,7 @@ import numpy as np
 
 from swarm.assembly import assemble
 from swarm.fault_spec import PROCESS_KINDS, describe
+from swarm.progress import Progress
 from swarm.recording import COUNTERS_KINDS, DEFAULT_CAP_BYTES, RECORDED_KINDS, Recorder, RecordingError
 from swarm.runtime.agent import lockstep_problems
 from swarm.runtime.children import GRACE_S, Child, Launch
@@ -220,7 +221,8 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
             rec = Recorder(session, swarm, run_dir / "recording.mcap", RECORDED_KINDS if record else COUNTERS_KINDS,
                            recording_cap, asm, viewer)
             live = LiveFaults(session, swarm, scenario) if clock == "wallclock" and record else None
-            alarms = session.declare_subscriber(alarm_key(swarm), lambda sample: _print_alarm(bytes(sample.payload)))
+            bar = Progress()
+            alarms = session.declare_subscriber(alarm_key(swarm), lambda sample: _print_alarm(bytes(sample.payload), bar))
             try:
                 vehicles = _start_vehicles(launch, scenario, common, clock)
                 launch.start("gateway", ["gateway", *common, *zenoh_args("gateway"), *vehicles, "--clock", clock], must_finish=flown,
@@ -233,11 +235,12 @@ def run_swarm(scenario: Scenario, scenario_path: Path, overrides: list[str], run
                 print(f"running {scenario.name} (swarm {swarm}): {len(asm.ids)} agents, {clock}, {secured}Zenoh "
                       f"{session_mode}s of router {router}, pids {launch.pids()}", file=sys.stderr, flush=True)
                 status, ended = _watch(launch, rec, scenario, asm, swarm, clock, quiet, lambda: interrupted,
-                                       every_second, live)
+                                       every_second, live, bar)
             except SitlError as err:
                 print(f"swarm run: {err}", file=sys.stderr, flush=True)
                 status, ended = 2, str(err)
             finally:
+                bar.end()
                 alarms.undeclare()
                 if live is not None:
                     live.close()
@@ -293,26 +296,26 @@ def _refusal(child: Child, supervision: SupervisionSpec, clock: str, flown: bool
     return None
 
 
-def _print_alarm(payload: bytes) -> None:
+def _print_alarm(payload: bytes, bar: Progress) -> None:
     """Show one of the router's access-control alarms (the recording has it too)."""
     try:
         alarm = decode_denial(payload)
     except Rejected:
         return
-    print(f"ALARM: access control denied {alarm.user} {alarm.action} on {alarm.key} ({alarm.count} so far)",
-          file=sys.stderr, flush=True)
+    bar.say(f"ALARM: access control denied {alarm.user} {alarm.action} on {alarm.key} ({alarm.count} so far)")
 
 
-def _noting(rec: Recorder):
+def _noting(rec: Recorder, bar: Progress):
     """:meth:`Recorder.note` that also prints the event."""
     def note(process: str, event: str, detail: str) -> None:
         rec.note(process, event, detail)
-        print(f"{process}: {event} ({detail})", file=sys.stderr, flush=True)
+        bar.say(f"{process}: {event} ({detail})")
     return note
 
 
 def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, clock: str, quiet: bool, interrupted,
-           every_second: Callable[[dict[str, int]], None] | None, live: LiveFaults | None) -> tuple[int, str]:
+           every_second: Callable[[dict[str, int]], None] | None, live: LiveFaults | None,
+           bar: Progress) -> tuple[int, str]:
     """Watch the run until it ends: its status (0 completed, 1 failed, 130 interrupted) and why it
     ended. A dead process is restarted as ``scenario.supervision`` says (:func:`_refusal`); the
     scenario's faults and those ``swarm fault`` asks for (``live``) are carried out at their flight time."""
@@ -326,7 +329,7 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
         time.sleep(0.05)
         now = time.monotonic()
         if interrupted():
-            print("interrupted: stopping every process", file=sys.stderr, flush=True)
+            bar.say("interrupted: stopping every process")
             return 130, "interrupted"
         asked = live.take() if live is not None else []
         if plan.pending() or asked:
@@ -339,15 +342,15 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
                 else:  # the agents and the gateway carry it out
                     assert live is not None
                     live.publish(fault)
-                    _noting(rec)("fault", fault.kind, f"{describe(fault)} at flight time {fault.start:.2f} s (swarm fault)")
-            plan.apply(flight_t, now, launch.named(), _noting(rec))
+                    _noting(rec, bar)("fault", fault.kind, f"{describe(fault)} at flight time {fault.start:.2f} s (swarm fault)")
+            plan.apply(flight_t, now, launch.named(), _noting(rec, bar))
         for child in launch.due(now):
             launch.restart(child)
             rec.note(child.name, "restarted", f"restart {child.restarts}" + (
                 f" ({child.planned} of them by faults)" if child.planned else f" of {supervision.max_restarts}"))
-            print(f"{child.name} restarted (pid {child.proc.pid})", file=sys.stderr, flush=True)
+            bar.say(f"{child.name} restarted (pid {child.proc.pid})")
         for child in launch.newly_ready():
-            _noting(rec)(child.name, "ready", child.ready_line or "")
+            _noting(rec, bar)(child.name, "ready", child.ready_line or "")
         bad = launch.failed()
         if bad is not None:
             ended = f"{bad.name} exited with status {bad.proc.returncode}"
@@ -356,10 +359,10 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
             if refusal is None:
                 delay = supervision.restart_backoff * 2 ** bad.restarts
                 bad.restart_at = now + delay
-                print(f"{ended}; restarting it in {delay:g} s", file=sys.stderr, flush=True)
+                bar.say(f"{ended}; restarting it in {delay:g} s")
                 continue
             tail = bad.log.read_text(errors="replace")[-800:]
-            print(f"{ended}; stopping the run ({refusal})\n{tail}", file=sys.stderr, flush=True)
+            bar.say(f"{ended}; stopping the run ({refusal})\n{tail}")
             return 1, ended
         if launch.finished():
             return 0, "completed"
@@ -367,11 +370,11 @@ def _watch(launch: Launch, rec: Recorder, scenario: Scenario, asm, swarm: str, c
         if total != last_total:
             last_change, last_total = now, total
         elif now - last_change > (STARTUP_S if total == 0 else STALL_S):
-            print(f"no message for {now - last_change:.0f} s: stopping the run", file=sys.stderr, flush=True)
+            bar.say(f"no message for {now - last_change:.0f} s: stopping the run")
             return 1, f"no message for {now - last_change:.0f} s"
         if now - last_print >= 1.0:
             if every_second is not None:
                 every_second({c.name: c.proc.pid for c in launch.children})
             if not quiet:
-                print(_progress(rec, scenario, asm, swarm, last_counts, lowest_h, now - last_print), flush=True)
+                bar.show(_progress(rec, scenario, asm, swarm, last_counts, lowest_h, now - last_print))
             last_print = now
