@@ -9,6 +9,7 @@ import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.agent_controller import AgentController, Circulation, ControllerSettings, InputLimits, PairSafety
+from swarm.control.stall import StallResolution
 from swarm.control.authority import authority_radius
 from swarm.control.barriers import BarrierField, KeepIn
 from swarm.control.design import Design, design_gains
@@ -78,6 +79,14 @@ def _circulation(s: Scenario) -> Circulation | None:
     """The controller's deadlock resolution, None for ``filter.resolution.mode = "none"``."""
     spec = s.filter.resolution
     return Circulation(spec.reach, spec.gain, spec.pairs) if spec.mode == "circulation" else None
+
+
+def _stall(s: Scenario) -> StallResolution | None:
+    """The controller's stall-triggered resolution, None unless ``filter.resolution.mode = "stall"``."""
+    spec = s.filter.resolution
+    if spec.mode != "stall":
+        return None
+    return StallResolution(spec.window, spec.progress, spec.distance, spec.hold, spec.decouple, spec.detour, spec.reach)
 
 
 def _gains(s: Scenario) -> tuple[np.ndarray, ...]:
@@ -185,6 +194,7 @@ class Assembly:
             tracking_bound=s.tracking_bound,
             circulation=_circulation(s),
             keep_in=self.keep_in,
+            stall=_stall(s),
         )
         return AgentController(settings, self.x0[k], theta0)
 

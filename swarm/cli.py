@@ -164,7 +164,7 @@ def _cmd_bench_faults(args: argparse.Namespace) -> int:
 def _cmd_bench_crowds(args: argparse.Namespace) -> int:
     from swarm.bench.crowds import bench_crowds, format_report
 
-    fig = bench_crowds(args.seed, args.count, args.sizes, args.workers)
+    fig = bench_crowds(args.seed, args.count, args.sizes, args.workers, args.laws)
     print(json.dumps(fig) if args.json else format_report(fig))
     return 0
 
@@ -366,6 +366,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--count", type=_at_least_one, default=50, metavar="K", help="scenarios per size (default 50)")
     b.add_argument("--sizes", type=_sizes, default=(4, 8, 12, 16), metavar="N,N,...", help="swarm sizes (default 4,8,12,16)")
     b.add_argument("--workers", type=_at_least_one, help="simulations in parallel (default: one per core)")
+    b.add_argument("--laws", type=lambda text: tuple(part.strip() for part in text.split(",") if part.strip()),
+                   metavar="LAW,LAW,...", help="the resolutions to fly (default: every one the bench knows)")
     b.add_argument("--json", action="store_true", help="print the figures and every run as one JSON line")
     b.set_defaults(func=_cmd_bench_crowds)
     return parser

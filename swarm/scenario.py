@@ -142,12 +142,27 @@ class EtaBarUpsilon(_Strict):
 
 
 class ResolutionSpec(_Strict):
-    """Deadlock resolution of the filter's nominal input (swarm/control/circulation.py)."""
+    """Deadlock resolution of the filter's nominal input: ``circulation`` turns it at every nearby
+    constraint (swarm/control/circulation.py); ``stall`` acts on a detected stall, by leaving the
+    formation coupling (``decouple``) and/or aiming at a detour waypoint (``detour`` m, > 0) for
+    ``hold`` s (swarm/control/stall.py)."""
 
-    mode: Literal["none", "circulation"] = "none"
-    reach: float = Field(1.0, gt=0.0)  # m from a constraint's boundary where the turn starts
-    gain: float = Field(1.0, gt=0.0)  # share of the blocked motion turned tangential
-    pairs: bool = False  # turn at other agents too, not only at obstacles
+    mode: Literal["none", "circulation", "stall"] = "none"
+    reach: float = Field(1.0, gt=0.0)  # m from a constraint's boundary where the turn (or the detour's constraint) counts
+    gain: float = Field(1.0, gt=0.0)  # circulation: share of the blocked motion turned tangential
+    pairs: bool = False  # circulation: turn at other agents too, not only at obstacles
+    window: float = Field(1.5, gt=0.0)  # stall: s over which the error must shrink by ``progress``
+    progress: float = Field(0.1, gt=0.0)  # stall: m
+    distance: float = Field(0.3, gt=0.0)  # stall: m from the target beyond which a stall counts
+    hold: float = Field(3.0, gt=0.0)  # stall: s a remedy lasts
+    decouple: bool = True  # stall: leave the formation coupling while the remedy lasts
+    detour: float = Field(0.0, ge=0.0)  # stall: m along the blocking constraint's tangent to the waypoint; 0: none
+
+    @model_validator(mode="after")
+    def _stall_does_something(self) -> ResolutionSpec:
+        if self.mode == "stall" and not self.decouple and self.detour == 0.0:
+            raise ValueError("filter.resolution: mode \"stall\" needs decouple = true or detour > 0 (otherwise it does nothing)")
+        return self
 
 
 class FilterSpec(_Strict):
@@ -323,8 +338,14 @@ def _cross_problems(s: Scenario) -> list[str]:
     out: list[str] = []
     n = s.n
     ids = [a.id for a in s.agents]
-    if s.filter.resolution.mode == "circulation" and n != 2:
+    res = s.filter.resolution
+    if res.mode == "circulation" and n != 2:
         out.append(f"filter.resolution.mode: circulation turns the motion in the plane (n = 2), but n = {n}")
+    if res.mode == "stall" and res.detour > 0.0 and n != 2:
+        out.append(f"filter.resolution.detour: the detour waypoint is along a tangent in the plane (n = 2), but n = {n}")
+    if res.mode == "stall" and s.controller.law != "default":
+        out.append("filter.resolution.mode: stall needs controller.law = \"default\" (an agent left out of the coupling "
+                   "flies on its reference command, which the paper law does not have)")
     if len(set(ids)) != len(ids):
         out.append(f"agents: ids must be unique, got {ids}")
     for k, a in enumerate(s.agents):

@@ -76,3 +76,57 @@ def test_a_zig_zag_counts_its_reversals_and_an_agent_beyond_the_bound_is_out():
     out = flight_outcome(t, x, np.array([[1.0, 0.0]]), [7], 0.1, bound=0.5)
     assert out["reversals"]["7"] == 3
     assert out["out_of_bounds"] == [7] and out["bound"] == 0.5
+
+
+def test_a_stall_is_detected_after_a_window_without_progress_and_the_remedy_lasts_its_hold():
+    from swarm.control.stall import StallMonitor, StallResolution
+
+    monitor = StallMonitor(StallResolution(window=1.0, progress=0.1, distance=0.3, hold=2.0), period=0.1)
+    target = np.array([5.0, 0.0])
+    t = 0.0
+    for k in range(30):  # 0.5 m/s towards the target: progress, no stall
+        t = 0.1 * k
+        assert not monitor.update(t, np.array([0.05 * k, 0.0]), target)
+    held = np.array([1.5, 0.0])
+    started, active = [], []
+    for k in range(30, 60):
+        if monitor.update(0.1 * k, held, target):
+            started.append(k)
+        active.append(monitor.active(0.1 * k))
+    assert len(started) == 1 and monitor.stalls == 1
+    first = started[0]
+    assert 30 < first <= 41  # a full window (1 s) of no progress once it stops at 3.0 s
+    assert sum(active) == 20  # the hold: 2 s of steps, then detection starts over with an empty window
+    # settling near the target is not a stall
+    near = StallMonitor(StallResolution(window=1.0, distance=0.3), period=0.1)
+    assert not any(near.update(0.1 * k, np.array([4.8, 0.0]), target) for k in range(50))
+
+
+def test_the_detour_waypoint_follows_the_tangent_away_from_the_other_blocker_and_towards_the_target():
+    from swarm.control.stall import detour_waypoint
+
+    z = np.array([0.0, 0.0])
+    obstacle_east = np.array([-1.0, 0.0])  # outward normal of an obstacle just east of z
+    target = np.array([5.0, 0.0])  # straight behind it: a tie, right-hand (south)
+    w = detour_waypoint(z, target, np.array([0.0]), obstacle_east[None], 1.5, 1.0)
+    assert w == pytest.approx([0.0, -1.5])
+    w = detour_waypoint(z, np.array([5.0, 3.0]), np.array([0.0]), obstacle_east[None], 1.5, 1.0)
+    assert w == pytest.approx([0.0, 1.5])  # the target is north-east: north
+    # a neighbour just south pushes north (its normal at z points north): away from it, north
+    both = detour_waypoint(z, target, np.array([0.0, 0.1]), np.array([[-1.0, 0.0], [0.0, 1.0]]), 1.5, 1.0)
+    assert both == pytest.approx([0.0, 1.5])
+    assert detour_waypoint(z, target, np.array([3.0]), obstacle_east[None], 1.5, 1.0) is None  # nothing within reach
+
+
+def test_the_stall_mode_is_validated():
+    from pydantic import ValidationError
+
+    from swarm.scenario import ResolutionSpec
+
+    with pytest.raises(ValidationError, match="decouple = true or detour > 0"):
+        ResolutionSpec(mode="stall", decouple=False)
+    with pytest.raises(ValidationError):
+        ResolutionSpec(mode="stall", window=0.0)
+    with pytest.raises(ValidationError):
+        ResolutionSpec(mode="stall", detour=-1.0)
+    assert ResolutionSpec(mode="stall", decouple=False, detour=1.5).detour == 1.5

@@ -40,8 +40,9 @@ def test_bench_crowds_prints_each_resolution_beside_the_plain_filter(tmp_path):
                           capture_output=True, text=True, timeout=200)
     assert done.returncode == 0, done.stderr
     fig = json.loads(done.stdout)
-    assert {r["law"] for r in fig["rows"]} == {"pairs", "obstacles", "plain"}
-    assert set(fig["summary"]) == {"4/pairs", "4/obstacles", "4/plain"}
+    laws = {"stall", "detour", "detour-only", "pairs", "obstacles", "plain"}
+    assert {r["law"] for r in fig["rows"]} == laws
+    assert set(fig["summary"]) == {f"4/{law}" for law in laws}
     for row in fig["rows"]:
         assert row["safe"] and row["converged"], row
 
@@ -82,6 +83,24 @@ def test_a_tube_against_pair_deadlock_stalls_the_plain_filter_and_circulation_re
     resolved = flown("tube_pair_deadlock", *PAIRS)
     assert resolved["safe"] and resolved["converged"] and resolved["stalled"] == []
     assert resolved["min_h"] > 0.0 and resolved["min_interagent_distance"] > resolved["safety_radius"]
+
+
+STALL = ("filter.resolution.mode=stall",)
+DETOUR = ("filter.resolution.mode=stall", "filter.resolution.detour=1.5")
+
+
+@pytest.mark.parametrize("remedy", [STALL, DETOUR], ids=["decouple", "decouple+detour"])
+def test_the_tube_against_pair_deadlock_is_resolved_once_the_stall_is_detected(remedy):
+    resolved = flown("tube_pair_deadlock", *remedy)  # the plain filter stalls 5.28 m short (above)
+    assert resolved["safe"] and resolved["converged"] and resolved["stalled"] == []
+    assert resolved["min_h"] > 0.0 and resolved["min_interagent_distance"] > resolved["safety_radius"]
+
+
+def test_the_stall_mode_refuses_the_paper_law():
+    from swarm.scenario import load_scenario
+
+    with pytest.raises(ValueError, match="stall needs controller.law"):
+        load_scenario(CROWDS / "tube_pair_deadlock.toml", [*STALL, "controller.law=paper"])
 
 
 def test_a_gap_narrower_than_the_tubes_is_reported_stalled_with_the_obstacles_it_rests_against():

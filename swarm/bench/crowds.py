@@ -1,9 +1,11 @@
 """``swarm bench crowds``: the success rate of the default law with deadlock resolution on random
 crowd scenarios, beside the same scenarios flown with the filter's plain nominal as the baseline.
 
-Each scenario (:mod:`swarm.bench.crowds_scenarios`, fixed by the seed) is simulated three times, its
-``filter.resolution`` set to circulation at obstacles and agents (``pairs``), circulation at
-obstacles only (``obstacles``) and none (``plain``, the baseline: today's default), and judged by
+Each scenario (:mod:`swarm.bench.crowds_scenarios`, fixed by the seed) is simulated once per law
+(``--laws`` picks some), its ``filter.resolution`` set to: on a detected stall, leave the formation
+coupling (``stall``), the same and a 1.5 m detour waypoint (``detour``), the detour alone
+(``detour-only``); circulation at obstacles and agents (``pairs``), circulation at obstacles only
+(``obstacles``); and none (``plain``, the baseline: today's default). Each run is judged by
 its metrics: **success** is safe and converged (every agent within the scenario's formation tolerance,
 0.1 m, at the end); **unsafe** counts collisions, pairs within the safety radius and divergence (an
 agent beyond the authority radius); **stalled** counts runs with an agent stopped short
@@ -29,7 +31,9 @@ from swarm.scenario import ResolutionSpec
 from swarm.sim.run import metrics_of
 from swarm.sim.simulator import simulate
 
-LAWS = {"pairs": ResolutionSpec(mode="circulation", pairs=True), "obstacles": ResolutionSpec(mode="circulation"),
+LAWS = {"stall": ResolutionSpec(mode="stall"), "detour": ResolutionSpec(mode="stall", detour=1.5),
+        "detour-only": ResolutionSpec(mode="stall", decouple=False, detour=1.5),
+        "pairs": ResolutionSpec(mode="circulation", pairs=True), "obstacles": ResolutionSpec(mode="circulation"),
         "plain": ResolutionSpec(mode="none")}
 
 
@@ -51,14 +55,20 @@ def fly(job: tuple[int, int, int, str]) -> dict[str, Any]:
             "path_ratio": max(ratios) if ratios else None, "wall_s": time.perf_counter() - start}
 
 
-def bench_crowds(seed: int, count: int, sizes: tuple[int, ...], workers: int | None = None) -> dict[str, Any]:
-    """Fly ``count`` scenarios of each size with both laws; the per-run rows and the summary by size and law."""
-    jobs = [(seed, size, index, law) for size in sizes for index in range(count) for law in LAWS]
+def bench_crowds(seed: int, count: int, sizes: tuple[int, ...], workers: int | None = None,
+                 laws: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """Fly ``count`` scenarios of each size with every law of ``laws`` (default: all of :data:`LAWS`);
+    the per-run rows and the summary by size and law."""
+    laws = tuple(LAWS) if laws is None else laws
+    unknown = [law for law in laws if law not in LAWS]
+    if unknown:
+        raise ValueError(f"unknown law(s) {unknown}; known: {', '.join(LAWS)}")
+    jobs = [(seed, size, index, law) for size in sizes for index in range(count) for law in laws]
     probe = compute_ms()
     with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
         rows = list(pool.map(fly, jobs))
     summary = {f"{size}/{law}": summarise([r for r in rows if r["size"] == size and r["law"] == law])
-               for size in sizes for law in LAWS}
+               for size in sizes for law in laws}
     return {"seed": seed, "count": count, "sizes": list(sizes), "compute_probe_ms": probe, "summary": summary, "rows": rows}
 
 

@@ -23,6 +23,7 @@ from swarm.control.reference_model import ReferenceModel
 from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
 from swarm.control.sensed import SensedAgents
+from swarm.control.stall import StallMonitor, StallResolution, detour_waypoint
 
 REJOIN_SETTLE_STEPS = 10  # steps a rejoining agent tracks unsaturated before its neighbours use it again
 
@@ -126,6 +127,8 @@ class ControllerSettings:
         ||x - z|| (m) beyond which the agent reports that it does not track its reference; None: no bound.
     circulation : Circulation or None
         Deadlock resolution of the nominal input; None: the filter's plain nominal.
+    stall : StallResolution or None
+        Deadlock resolution on a detected stall (:mod:`swarm.control.stall`); None: none.
     keep_in : BarrierField or None
         The ball the reference is kept in (:class:`swarm.control.barriers.KeepIn`: the authority
         radius less the tube), with the obstacles' gain and buffer, below the other agents in the
@@ -150,6 +153,7 @@ class ControllerSettings:
     tracking_bound: float | None = None
     circulation: Circulation | None = None
     keep_in: BarrierField | None = None
+    stall: StallResolution | None = None
 
 
 @dataclass(slots=True)
@@ -222,6 +226,7 @@ class AgentController:
         self.ignored_neighbours = 0
         self.rejoining = False
         self._settled = 0  # consecutive steps a rejoining agent has tracked unsaturated
+        self.stall = None if settings.stall is None else StallMonitor(settings.stall, settings.reference.period)
 
     def start_reference_at(self, x: np.ndarray) -> None:
         """Put the reference state at the plant state x, shape (n,) (m): z(t) = x(t), as z0 = x(t0)
@@ -262,6 +267,11 @@ class AgentController:
             tracking = {j: data for j, data in neighbours.items() if data.tracking}
             self.ignored_neighbours += len(neighbours) - len(tracking)
             neighbours = tracking
+        target, decoupled = s.target, False
+        if self.stall is not None and s.filter_enabled:
+            target, decoupled = self._stall_remedy(t, z, sensed)
+            if decoupled:
+                neighbours = {}
         k = len(neighbours)
         sum_x, sum_z = self._zero, self._zero
         for data in neighbours.values():
@@ -270,8 +280,10 @@ class AgentController:
         coupling_x = sum_x - k * x
         coupling_z = sum_z - k * z
         delta_star = self._nominal_delta(neighbours.keys())
+        if target is not s.target:  # a detour waypoint in place of x*_i: Delta* = sum_j (x*_j - w)
+            delta_star = delta_star - k * (target - s.target)
         default_law = s.law == "default"
-        r = s.target if default_law else self._zero
+        r = target if default_law else self._zero
 
         parts = [x - r if default_law else x, coupling_x, s.omega(x, t)]
         if default_law:
@@ -302,7 +314,26 @@ class AgentController:
             self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
             self.projections += projected
         self.z = z_free - ref.step_map @ delta
-        return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status, tracking=self._tracking(x, z))
+        tracking = self._tracking(x, z)
+        return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status, tracking=tracking and not decoupled)
+
+    def _stall_remedy(self, t: float, z: np.ndarray, sensed: SensedAgents | None) -> tuple[np.ndarray, bool]:
+        """This step's target (x*_i, or the detour waypoint) and whether the agent is out of the
+        coupling, from the stall monitor (:mod:`swarm.control.stall`)."""
+        s = self.settings
+        spec, monitor = s.stall, self.stall
+        assert spec is not None and monitor is not None
+        if monitor.update(t, z, s.target) and spec.detour > 0.0:
+            values, grads = [s.barriers.value(z)], [s.barriers.gradient(z)]
+            if s.pairs is not None and sensed:
+                diff = z - sensed.x
+                values.append((diff * diff).sum(axis=1) - (s.pairs.distance + sensed.margin) ** 2)
+                grads.append(2.0 * diff)
+            monitor.waypoint = detour_waypoint(z, s.target, np.concatenate(values), np.concatenate(grads),
+                                               spec.detour, spec.reach)
+        if not monitor.active(t):
+            return s.target, False
+        return (s.target if monitor.waypoint is None else monitor.waypoint), spec.decouple
 
     def _tracking(self, x: np.ndarray, z: np.ndarray) -> bool:
         """Whether this step's ||x - z|| is within the tracking bound and the agent is not rejoining
