@@ -89,11 +89,14 @@ STALL = ("filter.resolution.mode=stall",)
 DETOUR = ("filter.resolution.mode=stall", "filter.resolution.detour=1.5")
 
 
-@pytest.mark.parametrize("remedy", [STALL, DETOUR], ids=["decouple", "decouple+detour"])
-def test_the_tube_against_pair_deadlock_is_resolved_once_the_stall_is_detected(remedy):
-    resolved = flown("tube_pair_deadlock", *remedy)  # the plain filter stalls 5.28 m short (above)
-    assert resolved["safe"] and resolved["converged"] and resolved["stalled"] == []
-    assert resolved["min_h"] > 0.0 and resolved["min_interagent_distance"] > resolved["safety_radius"]
+def test_the_tube_against_pair_deadlock_stalls_the_plain_filter_and_is_resolved_once_the_stall_is_detected():
+    plain = flown("tube_pair_deadlock")
+    assert plain["safe"] and not plain["converged"] and plain["final_formation_error"] > 5.0
+    for remedy in (STALL, DETOUR):  # leave the coupling; the same with a detour waypoint
+        resolved = flown("tube_pair_deadlock", *remedy)
+        assert resolved["safe"] and resolved["converged"] and resolved["stalled"] == [], remedy
+        assert resolved["min_h"] > 0.0 and resolved["min_interagent_distance"] > resolved["safety_radius"]
+        assert resolved["final_formation_error"] < 0.1
 
 
 def test_the_stall_mode_refuses_the_paper_law():

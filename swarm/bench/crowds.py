@@ -52,7 +52,8 @@ def fly(job: tuple[int, int, int, str]) -> dict[str, Any]:
             "diverged": m["diverged"], "final_error": m["final_formation_error"], "min_h": m["min_h"],
             "min_distance": m["min_interagent_distance"],
             "formation_s": None if None in formation else max(formation),
-            "path_ratio": max(ratios) if ratios else None, "wall_s": time.perf_counter() - start}
+            "path_ratio": max(ratios) if ratios else None, "remedies": sum(m["stall_remedies"].values()),
+            "wall_s": time.perf_counter() - start}
 
 
 def bench_crowds(seed: int, count: int, sizes: tuple[int, ...], workers: int | None = None,

@@ -29,6 +29,7 @@ def metrics_of(asm: Assembly, result: SimResult) -> dict[str, Any]:
     outcome_metrics(asm, np.append(series.t, result.final_t), np.append(series.x, result.final_x[None], axis=0), metrics)
     metrics["commands_clipped"] = sum(c.clipped_commands for c in result.controllers.values())
     metrics["parameter_projections"] = sum(c.projections for c in result.controllers.values())
+    metrics["stall_remedies"] = {i: c.stall.stalls for i, c in result.controllers.items() if c.stall is not None}
     links = result.links
     metrics["neighbour_messages"] = {"sent": links.sent, "lost": links.lost, "blocked": links.blocked,
                                      "stale_uses": links.stale_uses}
