@@ -76,15 +76,16 @@ def build_plant(s: Scenario) -> Plant:
 
 
 def _circulation(s: Scenario) -> Circulation | None:
-    """The controller's deadlock resolution, None for ``filter.resolution.mode = "none"``."""
+    """The controller's circulation of the nominal input, None unless ``filter.resolution.mode = "circulation"``."""
     spec = s.filter.resolution
-    return Circulation(spec.reach, spec.gain, spec.pairs) if spec.mode == "circulation" else None
+    return Circulation(spec.reach, spec.gain, spec.pairs) if s.resolution_mode == "circulation" else None
 
 
 def _stall(s: Scenario) -> StallResolution | None:
-    """The controller's stall-triggered resolution, None unless ``filter.resolution.mode = "stall"``."""
+    """The controller's stall-triggered resolution, None unless ``filter.resolution`` is in ``stall``
+    mode (the default law's ``auto``)."""
     spec = s.filter.resolution
-    if spec.mode != "stall":
+    if s.resolution_mode != "stall":
         return None
     return StallResolution(spec.window, spec.progress, spec.distance, spec.hold, spec.decouple, spec.detour, spec.reach)
 

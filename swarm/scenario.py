@@ -147,7 +147,7 @@ class ResolutionSpec(_Strict):
     formation coupling (``decouple``) and/or aiming at a detour waypoint (``detour`` m, > 0) for
     ``hold`` s (swarm/control/stall.py)."""
 
-    mode: Literal["none", "circulation", "stall"] = "none"
+    mode: Literal["auto", "none", "circulation", "stall"] = "auto"  # auto: stall with the default law, none with the paper's
     reach: float = Field(1.0, gt=0.0)  # m from a constraint's boundary where the turn (or the detour's constraint) counts
     gain: float = Field(1.0, gt=0.0)  # circulation: share of the blocked motion turned tangential
     pairs: bool = False  # circulation: turn at other agents too, not only at obstacles
@@ -160,7 +160,7 @@ class ResolutionSpec(_Strict):
 
     @model_validator(mode="after")
     def _stall_does_something(self) -> ResolutionSpec:
-        if self.mode == "stall" and not self.decouple and self.detour == 0.0:
+        if self.mode in ("stall", "auto") and not self.decouple and self.detour == 0.0:
             raise ValueError("filter.resolution: mode \"stall\" needs decouple = true or detour > 0 (otherwise it does nothing)")
         return self
 
@@ -284,6 +284,13 @@ class Scenario(_Strict):
         return self.plant.omega.build().dim(self.n)
 
     @property
+    def resolution_mode(self) -> str:
+        """``filter.resolution.mode`` in effect: ``auto`` is ``stall`` for the default law (it acts on
+        a detected stall only) and ``none`` for the paper's law."""
+        mode = self.filter.resolution.mode
+        return mode if mode != "auto" else ("stall" if self.controller.law == "default" else "none")
+
+    @property
     def control_period(self) -> float:
         """Controller period T (s): 1/control_rate, or dt when unset."""
         rate = self.simulation.control_rate
@@ -308,7 +315,7 @@ class Scenario(_Strict):
             "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
             "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2"}),
             "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0,
-                                                     "resolution": ResolutionSpec(), "keep_in": False}),
+                                                     "resolution": ResolutionSpec(mode="none"), "keep_in": False}),
             "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
             "limits": LimitsSpec(),
             "network": self.network.model_copy(update={"tracking_bound": None}),
@@ -341,7 +348,7 @@ def _cross_problems(s: Scenario) -> list[str]:
     res = s.filter.resolution
     if res.mode == "circulation" and n != 2:
         out.append(f"filter.resolution.mode: circulation turns the motion in the plane (n = 2), but n = {n}")
-    if res.mode == "stall" and res.detour > 0.0 and n != 2:
+    if s.resolution_mode == "stall" and res.detour > 0.0 and n != 2:
         out.append(f"filter.resolution.detour: the detour waypoint is along a tangent in the plane (n = 2), but n = {n}")
     if res.mode == "stall" and s.controller.law != "default":
         out.append("filter.resolution.mode: stall needs controller.law = \"default\" (an agent left out of the coupling "

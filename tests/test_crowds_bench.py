@@ -76,8 +76,11 @@ def flown(name: str, *overrides: str) -> dict:
 PAIRS = ("filter.resolution.mode=circulation", "filter.resolution.pairs=true")
 
 
+PLAIN = ("filter.resolution.mode=none",)
+
+
 def test_a_tube_against_pair_deadlock_stalls_the_plain_filter_and_circulation_resolves_it():
-    plain = flown("tube_pair_deadlock")
+    plain = flown("tube_pair_deadlock", *PLAIN)
     assert plain["safe"] and not plain["converged"] and plain["final_formation_error"] > 5.0
     assert {s["id"] for s in plain["stalled"]} == {1, 2, 3, 4}  # the coupling holds everyone short
     resolved = flown("tube_pair_deadlock", *PAIRS)
@@ -90,9 +93,9 @@ DETOUR = ("filter.resolution.mode=stall", "filter.resolution.detour=1.5")
 
 
 def test_the_tube_against_pair_deadlock_stalls_the_plain_filter_and_is_resolved_once_the_stall_is_detected():
-    plain = flown("tube_pair_deadlock")
+    plain = flown("tube_pair_deadlock", *PLAIN)
     assert plain["safe"] and not plain["converged"] and plain["final_formation_error"] > 5.0
-    for remedy in (STALL, DETOUR):  # leave the coupling; the same with a detour waypoint
+    for remedy in ((), STALL, DETOUR):  # the default (stall); leave the coupling; the same with a detour waypoint
         resolved = flown("tube_pair_deadlock", *remedy)
         assert resolved["safe"] and resolved["converged"] and resolved["stalled"] == [], remedy
         assert resolved["min_h"] > 0.0 and resolved["min_interagent_distance"] > resolved["safety_radius"]
