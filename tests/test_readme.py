@@ -33,14 +33,14 @@ def test_the_readme_is_short_and_opens_with_the_two_fresh_machine_commands():
     assert text.index(main_job) < text.index("---\n")  # before anything else is said
 
 
-@pytest.mark.timeout(900)
+@pytest.mark.timeout(1800)  # about 6 minutes on this host; generous for a slow one
 def test_every_command_the_readme_shows_runs_from_a_fresh_folder(tmp_path: Path):
     (tmp_path / "deploy").symlink_to(ROOT / "deploy")
     (tmp_path / "docs" / "figures").mkdir(parents=True)
     main_job = sh_blocks()[0].strip().split(" && ")[-1].removeprefix(".venv/bin/")
     commands = [main_job] + [line for block in sh_blocks()[2:] for line in block.splitlines() if line.startswith("swarm ")]
     for command in commands:
-        done = swarm(*shlex.split(command)[1:], cwd=tmp_path, timeout=400)
+        done = swarm(*shlex.split(command)[1:], cwd=tmp_path, timeout=900)
         assert done.returncode == 0, f"{command}\n{done.stdout[-1500:]}\n{done.stderr[-1500:]}"
     assert (tmp_path / "runs" / "ring_adaptive_filter" / "recording.mcap").stat().st_size > 0  # the main job's report
     assert (tmp_path / "runs" / "ring_adaptive_filter" / "metrics.json").exists()
