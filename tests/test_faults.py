@@ -123,7 +123,9 @@ def test_a_killed_gateway_is_restarted_and_the_plant_answers_it(tmp_path):
     assert m["safe"] and m["min_h"] > 0.0 and m["min_interagent_distance"] > 0.5
     assert m["final_formation_error"] < 0.05
     assert all(gap > 50 for gap in m["gap_ticks"].values())  # no telemetry while it was gone
-    assert sum(m["missed_ticks"].values()) < 0.01 * sum(m["ticks"].values())  # the gap is not counted as missed
+    # the gap is not counted as missed: were it, each agent's missed ticks would hold its gap (100-150 ticks);
+    # a loaded host misses some ticks of its own (66 of 3,382 in all on one at a quarter of its speed)
+    assert all(m["missed_ticks"][i] < m["gap_ticks"][i] / 2 for i in m["gap_ticks"])
 
 
 @pytest.mark.parametrize("mode", ["peer", "client"])
