@@ -446,7 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--sizes", type=_sizes, default=(4, 8, 12, 16), metavar="N,N,...", help="swarm sizes (default 4,8,12,16)")
     b.add_argument("--workers", type=_at_least_one, help="simulations in parallel (default: one per core)")
     b.add_argument("--laws", type=lambda text: tuple(part.strip() for part in text.split(",") if part.strip()),
-                   metavar="LAW,LAW,...", help="the resolutions to fly (default: every one the bench knows)")
+                   metavar="LAW,LAW,...", help="the resolutions to fly: stall, detour, detour-only, pairs, obstacles, plain (default: stall,plain)")
     b.add_argument("--json", action="store_true", help="print the figures and every run as one JSON line")
     b.set_defaults(func=_cmd_bench_crowds)
     return parser

@@ -35,14 +35,15 @@ def test_generated_scenarios_are_connected_clear_and_within_the_authority_radius
         assert np.linalg.norm(points, axis=1).max() < radius
 
 
-def test_bench_crowds_prints_each_resolution_beside_the_plain_filter(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "swarm.cli", "bench", "crowds", "--count", "1", "--sizes", "4", "--json"],
-                          capture_output=True, text=True, timeout=200)
+@pytest.mark.parametrize("laws, expected", [(None, {"stall", "plain"}),
+                                            ("detour,detour-only,pairs,obstacles", {"detour", "detour-only", "pairs", "obstacles"})])
+def test_bench_crowds_prints_each_resolution_asked_for(tmp_path, laws, expected):
+    argv = [sys.executable, "-m", "swarm.cli", "bench", "crowds", "--count", "1", "--sizes", "4", "--json"]
+    done = subprocess.run(argv + ([] if laws is None else ["--laws", laws]), capture_output=True, text=True, timeout=200)
     assert done.returncode == 0, done.stderr
     fig = json.loads(done.stdout)
-    laws = {"stall", "detour", "detour-only", "pairs", "obstacles", "plain"}
-    assert {r["law"] for r in fig["rows"]} == laws
-    assert set(fig["summary"]) == {f"4/{law}" for law in laws}
+    assert {r["law"] for r in fig["rows"]} == expected
+    assert set(fig["summary"]) == {f"4/{law}" for law in expected}
     for row in fig["rows"]:
         assert row["safe"] and row["converged"], row
 

@@ -2,7 +2,7 @@
 crowd scenarios, beside the same scenarios flown with the filter's plain nominal as the baseline.
 
 Each scenario (:mod:`swarm.bench.crowds_scenarios`, fixed by the seed) is simulated once per law
-(``--laws`` picks some), its ``filter.resolution`` set to: on a detected stall, leave the formation
+(:data:`DEFAULT_LAWS` unless ``--laws`` picks others), its ``filter.resolution`` set to: on a detected stall, leave the formation
 coupling (``stall``), the same and a 1.5 m detour waypoint (``detour``), the detour alone
 (``detour-only``); circulation at obstacles and agents (``pairs``), circulation at obstacles only
 (``obstacles``); and none (``plain``, the baseline: today's default). Each run is judged by
@@ -35,6 +35,7 @@ LAWS = {"stall": ResolutionSpec(mode="stall"), "detour": ResolutionSpec(mode="st
         "detour-only": ResolutionSpec(mode="stall", decouple=False, detour=1.5),
         "pairs": ResolutionSpec(mode="circulation", pairs=True), "obstacles": ResolutionSpec(mode="circulation"),
         "plain": ResolutionSpec(mode="none")}
+DEFAULT_LAWS = ("stall", "plain")  # the default law's resolution beside the baseline
 
 
 def fly(job: tuple[int, int, int, str]) -> dict[str, Any]:
@@ -58,9 +59,9 @@ def fly(job: tuple[int, int, int, str]) -> dict[str, Any]:
 
 def bench_crowds(seed: int, count: int, sizes: tuple[int, ...], workers: int | None = None,
                  laws: tuple[str, ...] | None = None) -> dict[str, Any]:
-    """Fly ``count`` scenarios of each size with every law of ``laws`` (default: all of :data:`LAWS`);
-    the per-run rows and the summary by size and law."""
-    laws = tuple(LAWS) if laws is None else laws
+    """Fly ``count`` scenarios of each size with every law of ``laws`` (default :data:`DEFAULT_LAWS`;
+    any of :data:`LAWS`); the per-run rows and the summary by size and law."""
+    laws = DEFAULT_LAWS if laws is None else laws
     unknown = [law for law in laws if law not in LAWS]
     if unknown:
         raise ValueError(f"unknown law(s) {unknown}; known: {', '.join(LAWS)}")

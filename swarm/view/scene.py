@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Sequence
 
 import numpy as np
 from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, LinePrimitive, LinePrimitiveLineType, Point3,
@@ -37,9 +38,14 @@ def points(p: np.ndarray) -> list[list[float]]:
     return out.tolist()
 
 
-def _pose(p: np.ndarray | list[float], yaw: float = 0.0) -> Pose:
-    """At ``p`` (a state, or a scene position), turned by ``yaw`` (rad) about the vertical."""
-    x, y, z = point(np.asarray(p)) if len(p) != 3 else (float(p[0]), float(p[1]), float(p[2]))
+def _pose(state: np.ndarray, yaw: float = 0.0) -> Pose:
+    """At a state's position (:func:`point`), turned by ``yaw`` (rad) about the vertical."""
+    return _pose_at(point(state), yaw)
+
+
+def _pose_at(position: Sequence[float], yaw: float = 0.0) -> Pose:
+    """At a scene position (x, y, z) in m, turned by ``yaw`` (rad) about the vertical."""
+    x, y, z = (float(v) for v in position)
     if yaw == 0.0:
         return Pose(position=Vector3(x=x, y=y, z=z), orientation=UPRIGHT)
     q = Quaternion(x=0.0, y=0.0, z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2)))
@@ -138,11 +144,11 @@ class SceneBuilder:
             x, y, z = xs[a]
             entities.append(SceneEntity(
                 timestamp=stamp, frame_id=FRAME_ID, id=f"vehicle/{i}",
-                spheres=[SpherePrimitive(pose=_pose(xs[a]), size=ball, color=_color(rgb, 0.6))],
-                texts=[TextPrimitive(pose=_pose([x, y, z + d]), billboard=True, font_size=14.0, scale_invariant=True,
+                spheres=[SpherePrimitive(pose=_pose_at(xs[a]), size=ball, color=_color(rgb, 0.6))],
+                texts=[TextPrimitive(pose=_pose_at([x, y, z + d]), billboard=True, font_size=14.0, scale_invariant=True,
                                      color=_color(rgb), text=str(i))]))
             entities.append(SceneEntity(timestamp=stamp, frame_id=FRAME_ID, id=f"reference/{i}",
-                                        spheres=[SpherePrimitive(pose=_pose(zs[a]), size=mark, color=_color(rgb, 0.9))]))
+                                        spheres=[SpherePrimitive(pose=_pose_at(zs[a]), size=mark, color=_color(rgb, 0.9))]))
         ends = [xs[self.index[e]] for edge in self.asm.graph.edges for e in edge]
         entities.append(SceneEntity(timestamp=stamp, frame_id=FRAME_ID, id="graph", lines=[
             LinePrimitive(type=LinePrimitiveLineType.LineList, thickness=2.0, scale_invariant=True,
