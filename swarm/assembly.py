@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -12,13 +13,15 @@ from swarm.control.agent_controller import AgentController, Circulation, Control
 from swarm.control.stall import StallResolution
 from swarm.control.authority import authority_radius
 from swarm.control.barriers import BarrierField, KeepIn
+from swarm.control.braking import Braking
 from swarm.control.design import Design, design_gains
 from swarm.control.matching import matching_parameters
 from swarm.control.reference_model import ReferenceModel
 from swarm.control.safety_buffer import EtaBarBuffer, ScheduleBuffer, corollary1_error_bound
+from swarm.control.transit import Route, TransitPlan, TransitProfile, route
 from swarm.graph import Graph
 from swarm.obstacles import build_barriers
-from swarm.scenario import AgentSpec, EtaBarUpsilon, Scenario
+from swarm.scenario import AgentSpec, BrakingSpec, CircleSpec, EtaBarUpsilon, Scenario
 from swarm.link_faults import LinkFaults
 from swarm.sim.network import NeighbourNetwork
 from sim_plant.copter_plant import CopterPlant
@@ -126,7 +129,13 @@ def _pairs(s: Scenario) -> PairSafety | None:
     spec = s.interagent
     if spec is None or not spec.enabled:
         return None
-    return PairSafety(spec.safety_radius + spec.margin, spec.sensing_radius, spec.alpha, spec.responsibility, spec.use_velocity)
+    return PairSafety(spec.safety_radius + spec.margin, spec.sensing_radius, spec.alpha, spec.responsibility, spec.use_velocity,
+                      _braking(spec.braking))
+
+
+def _braking(spec: BrakingSpec | None) -> Braking | None:
+    """The braking class-K function of a ``braking`` table, None without one."""
+    return None if spec is None else Braking(spec.accel, spec.reaction)
 
 
 @dataclass(frozen=True)
@@ -196,8 +205,39 @@ class Assembly:
             circulation=_circulation(s),
             keep_in=self.keep_in,
             stall=_stall(s),
+            transit=self._transit(agent_id, reference),
         )
         return AgentController(settings, self.x0[k], theta0)
+
+    @cached_property
+    def transit_routes(self) -> dict[int, Route] | None:
+        """Every agent's route of the planned transit (:func:`swarm.control.transit.route`: around the
+        circles, inflated by the tube and ``reference.transit.clearance``), by id; None without
+        ``reference.transit``."""
+        spec = self.scenario.reference.transit
+        if spec is None:
+            return None
+        margin = self.scenario.filter.tube + spec.clearance
+        circles = [(np.asarray(o.center, dtype=float), o.radius + margin) for o in self.scenario.obstacles
+                   if isinstance(o, CircleSpec) and self.scenario.n == 2]  # routes are planned in the plane
+        return {i: Route(route(self.x0[k], self.targets[k], circles)) for k, i in enumerate(self.ids)}
+
+    @cached_property
+    def transit_profile(self) -> TransitProfile | None:
+        """The planned transit's common profile, for the longest route; None without ``reference.transit``."""
+        spec, routes = self.scenario.reference.transit, self.transit_routes
+        if spec is None or routes is None:
+            return None
+        return TransitProfile.for_longest(max(r.length for r in routes.values()), spec.speed, spec.accel)
+
+    def _transit(self, agent_id: int, reference: ReferenceModel) -> TransitPlan | None:
+        """Agent ``agent_id``'s share of the planned transit (its reference command held by
+        ``reference``), None without one."""
+        profile, routes = self.transit_profile, self.transit_routes
+        if profile is None or routes is None:
+            return None
+        return TransitPlan(profile, routes[agent_id], {j: routes[j] for j in self.graph.neighbours(agent_id)},
+                           reference.period, TransitPlan.lead_of(reference))
 
     def link_faults(self) -> LinkFaults:
         """The scenario's scheduled link faults."""

@@ -90,12 +90,23 @@ class EstimateSpec(_Strict):
     Xi: Matrix = 0.0
 
 
+class TransitSpec(_Strict):
+    """The planned transit (swarm/control/transit.py): every agent's reference command moves along
+    the straight line from its x0 to its target on one common trapezoidal profile that takes the
+    longest leg at ``speed`` with ramps of ``accel``."""
+
+    speed: float = Field(gt=0.0)  # m/s: the peak speed on the longest leg
+    accel: float = Field(gt=0.0)  # m/s^2: the ramps at both ends
+    clearance: float = Field(1.0, ge=0.0)  # m: the routes pass circles this far outside their tube
+
+
 class ReferenceSpec(_Strict):
     A_m: Matrix
     Q0: Matrix
     Q: Matrix
     c: float | Literal["1/lambda2"] = "1/lambda2"
     feedback: float = Field(0.0, ge=0.0)
+    transit: TransitSpec | None = None  # None: the reference command is the target from the start
 
 
 class BoundsSpec(_Strict):
@@ -165,6 +176,14 @@ class ResolutionSpec(_Strict):
         return self
 
 
+class BrakingSpec(_Strict):
+    """The braking class-K function of the pair condition (swarm/control/braking.py): closing speeds
+    the vehicles can stop from in the distance they have."""
+
+    accel: float = Field(gt=0.0)  # m/s^2: the deceleration the vehicles can hold
+    reaction: float = Field(gt=0.0)  # s: the time before they brake (lag, control period, network age)
+
+
 class FilterSpec(_Strict):
     enabled: bool = True
     alpha0: float = Field(gt=0.0)
@@ -183,6 +202,7 @@ class InteragentSpec(_Strict):
     alpha: float = Field(gt=0.0)
     responsibility: float = Field(0.5, gt=0.0, le=1.0)
     use_velocity: bool = False
+    braking: BrakingSpec | None = None  # None: the pair condition is linear, alpha h
 
 
 class LimitsSpec(_Strict):
@@ -307,13 +327,13 @@ class Scenario(_Strict):
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
         reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
         inter-agent barrier (its safety radius still judges the run), no input limits, no tracking
-        bound, no deadlock resolution and no keep-in ball.  Plant,
+        bound, no deadlock resolution, no keep-in ball and no planned transit.  Plant,
         estimates, gains, obstacles, rates and network stay as they are.
         """
         return self.model_copy(update={
             "controller": ControllerSpec(law="paper"),
             "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
-            "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2"}),
+            "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2", "transit": None}),
             "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0,
                                                      "resolution": ResolutionSpec(mode="none"), "keep_in": False}),
             "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
@@ -353,6 +373,12 @@ def _cross_problems(s: Scenario) -> list[str]:
     if res.mode == "stall" and s.controller.law != "default":
         out.append("filter.resolution.mode: stall needs controller.law = \"default\" (an agent left out of the coupling "
                    "flies on its reference command, which the paper law does not have)")
+    transit = s.reference.transit
+    if transit is not None and s.controller.law != "default":
+        out.append("reference.transit: the plan moves the reference command, which only controller.law = \"default\" has")
+    if transit is not None and s.limits.speed is not None and transit.speed > s.limits.speed:
+        out.append(f"reference.transit.speed: {transit.speed:g} m/s is above limits.speed ({s.limits.speed:g} m/s); "
+                   "the plan must be flyable under the limit")
     if len(set(ids)) != len(ids):
         out.append(f"agents: ids must be unique, got {ids}")
     for k, a in enumerate(s.agents):

@@ -29,15 +29,19 @@ def checked_step(asm: Assembly, z, x, neighbours, sensed, theta_scale, t=3.0):
     if out.status is FilterStatus.INFEASIBLE:
         return out.status
     upsilon = s.buffer.after if t >= s.buffer.t_hat else s.buffer.before
-    # Convex h: the linear row implies the discrete barrier condition on the exact h.
+    # Convex h: the linear row implies the discrete barrier condition on the exact h (for the pairs,
+    # with the decay of the class-K function in use: linear, or the braking one at the gap left).
     assert np.all(s.barriers.value(z1) >= (1 - s.alpha0 * period) * s.barriers.value(z0) + upsilon * period - 1e-7)
     pairs = s.pairs
-    decay = pairs.responsibility * pairs.alpha * period
     for other in sensed.x:
-        if np.linalg.norm(other - z0) <= pairs.sensing_radius:
+        d = np.linalg.norm(other - z0)
+        if d <= pairs.sensing_radius:
+            rate = pairs.alpha
+            if pairs.braking is not None:
+                rate = max(2 * d / (d + pairs.distance) * float(pairs.braking.rate(d - pairs.distance)), pairs.alpha)
             before = np.sum((z0 - other) ** 2) - pairs.distance**2
             after = np.sum((z1 - other) ** 2) - pairs.distance**2
-            assert after >= (1 - decay) * before - 1e-7
+            assert after >= (1 - pairs.responsibility * rate * period) * before - 1e-7
     return out.status
 
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
 from swarm.control.barriers import BarrierField
+from swarm.control.braking import Braking
 from swarm.control.circulation import circulate
 from swarm.control.gcbf import barrier_rows
 from swarm.control.input_limits import inner_polytope, velocity_rows
@@ -24,6 +25,7 @@ from swarm.control.regressors import Omega
 from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer, ScheduleBuffer
 from swarm.control.sensed import SensedAgents
 from swarm.control.stall import StallMonitor, StallResolution, detour_waypoint
+from swarm.control.transit import TransitPlan
 
 REJOIN_SETTLE_STEPS = 10  # steps a rejoining agent tracks unsaturated before its neighbours use it again
 
@@ -56,6 +58,8 @@ class PairSafety:
         Share of the decay rate agent i takes on (0.5: each of the two agents does half).
     use_velocity : bool
         Account for the other agent's velocity (its motion over the step is subtracted).
+    braking : Braking or None
+        The braking class-K function in place of the linear alpha (never below it); None: linear.
     """
 
     distance: float
@@ -63,6 +67,7 @@ class PairSafety:
     alpha: float
     responsibility: float = 0.5
     use_velocity: bool = False
+    braking: Braking | None = None
 
 
 @dataclass(frozen=True)
@@ -129,6 +134,9 @@ class ControllerSettings:
         Deadlock resolution of the nominal input; None: the filter's plain nominal.
     stall : StallResolution or None
         Deadlock resolution on a detected stall (:mod:`swarm.control.stall`); None: none.
+    transit : TransitPlan or None
+        The planned transit (:mod:`swarm.control.transit`, default law only); None: the reference
+        command is x*_i from the start.
     keep_in : BarrierField or None
         The ball the reference is kept in (:class:`swarm.control.barriers.KeepIn`: the authority
         radius less the tube), with the obstacles' gain and buffer, below the other agents in the
@@ -154,6 +162,7 @@ class ControllerSettings:
     circulation: Circulation | None = None
     keep_in: BarrierField | None = None
     stall: StallResolution | None = None
+    transit: TransitPlan | None = None
 
 
 @dataclass(slots=True)
@@ -267,9 +276,12 @@ class AgentController:
             tracking = {j: data for j, data in neighbours.items() if data.tracking}
             self.ignored_neighbours += len(neighbours) - len(tracking)
             neighbours = tracking
-        target, decoupled = s.target, False
+        anchor, r, sigma = s.target, s.target, 1.0  # the plan point p_i(t), its command r_i(t), sigma(t)
+        if s.transit is not None:
+            anchor, r, sigma = s.transit.command(t, s.target)
+        target, decoupled = anchor, False
         if self.stall is not None and s.filter_enabled:
-            target, decoupled = self._stall_remedy(t, z, sensed)
+            target, decoupled = self._stall_remedy(t, z, sensed, anchor)
             if decoupled:
                 neighbours = {}
         k = len(neighbours)
@@ -279,11 +291,13 @@ class AgentController:
             sum_z = sum_z + data.z
         coupling_x = sum_x - k * x
         coupling_z = sum_z - k * z
-        delta_star = self._nominal_delta(neighbours.keys())
-        if target is not s.target:  # a detour waypoint in place of x*_i: Delta* = sum_j (x*_j - w)
-            delta_star = delta_star - k * (target - s.target)
+        delta_star = self._nominal_delta(neighbours.keys(), sigma)
+        if target is not anchor:  # a detour waypoint in place of p_i: Delta* = sum_j (p_j - w)
+            delta_star = delta_star - k * (target - anchor)
+            r = target
         default_law = s.law == "default"
-        r = target if default_law else self._zero
+        if not default_law:
+            r = self._zero
 
         parts = [x - r if default_law else x, coupling_x, s.omega(x, t)]
         if default_law:
@@ -317,9 +331,10 @@ class AgentController:
         tracking = self._tracking(x, z)
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status, tracking=tracking and not decoupled)
 
-    def _stall_remedy(self, t: float, z: np.ndarray, sensed: SensedAgents | None) -> tuple[np.ndarray, bool]:
-        """This step's target (x*_i, or the detour waypoint) and whether the agent is out of the
-        coupling, from the stall monitor (:mod:`swarm.control.stall`)."""
+    def _stall_remedy(self, t: float, z: np.ndarray, sensed: SensedAgents | None,
+                     anchor: np.ndarray) -> tuple[np.ndarray, bool]:
+        """This step's target (``anchor``: x*_i or the plan point, or the detour waypoint) and whether
+        the agent is out of the coupling, from the stall monitor (:mod:`swarm.control.stall`)."""
         s = self.settings
         spec, monitor = s.stall, self.stall
         assert spec is not None and monitor is not None
@@ -332,8 +347,8 @@ class AgentController:
             monitor.waypoint = detour_waypoint(z, s.target, np.concatenate(values), np.concatenate(grads),
                                                spec.detour, spec.reach)
         if not monitor.active(t):
-            return s.target, False
-        return (s.target if monitor.waypoint is None else monitor.waypoint), spec.decouple
+            return anchor, False
+        return (anchor if monitor.waypoint is None else monitor.waypoint), spec.decouple
 
     def _tracking(self, x: np.ndarray, z: np.ndarray) -> bool:
         """Whether this step's ||x - z|| is within the tracking bound and the agent is not rejoining
@@ -430,7 +445,8 @@ class AgentController:
 
     def _pair_rows(self, z: np.ndarray, sensed: SensedAgents, free: np.ndarray, motion_map: np.ndarray,
                    scale: float) -> tuple[np.ndarray, np.ndarray] | None:
-        """Inter-agent rows against every sensed agent within range."""
+        """Inter-agent rows against every sensed agent within range: dh/dt >= -responsibility alpha h,
+        or with ``pairs.braking`` -responsibility rate(s) h (:mod:`swarm.control.braking`)."""
         pairs = self.settings.pairs
         assert pairs is not None
         diff = z - sensed.x
@@ -443,7 +459,11 @@ class AgentController:
         carried = 0.0
         if pairs.use_velocity:
             carried = (grad * sensed.v[near]).sum(axis=1) * scale
-        return barrier_rows(h, grad, free, motion_map, pairs.responsibility * pairs.alpha * scale, carried)
+        decay: float | np.ndarray = pairs.alpha
+        if pairs.braking is not None:  # d' >= -alpha_b(d - D) is h' >= -2 d rate(d - D) (d - D) = -(2 d / (d + D)) rate h
+            d, reach = np.sqrt(squared[near]), pairs.distance + sensed.margin[near]
+            decay = np.maximum(2.0 * d / (d + reach) * pairs.braking.rate(d - reach), pairs.alpha)
+        return barrier_rows(h, grad, free, motion_map, pairs.responsibility * decay * scale, carried)
 
     def _backstop(self, u: np.ndarray, b_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Scale u so that ||B u|| <= speed limit (counted); the QP rows normally keep it inside.
@@ -461,12 +481,15 @@ class AgentController:
         scale = limit / speed
         return u * scale, motion * scale
 
-    def _nominal_delta(self, present: Iterable[int]) -> np.ndarray:
-        """Delta*_i = sum_j (x*_j - x*_i) over the neighbours present, cached per neighbour set."""
+    def _nominal_delta(self, present: Iterable[int], sigma: float = 1.0) -> np.ndarray:
+        """Delta*_i = sum_j (p_j - p_i) over the neighbours present: sum_j (x*_j - x*_i), cached per
+        neighbour set, at sigma = 1 (no plan, or past its end), else along the plan's routes."""
+        s = self.settings
+        if sigma < 1.0 and s.transit is not None:
+            return s.transit.offsets(sigma, present)
         key = frozenset(present)
         cached = self._target_sums.get(key)
         if cached is None:
-            s = self.settings
             cached = sum((s.neighbour_targets[j] - s.target for j in key), np.zeros_like(s.target))
             self._target_sums[key] = cached
         return cached
