@@ -55,6 +55,14 @@ def test_a_route_passes_on_the_right_unless_the_left_is_much_shorter():
     assert grazing[1][1] > 0.0
 
 
+def test_a_route_from_beside_a_circle_goes_round_its_near_side():
+    """The start is outside the circle but beside it: no waypoint on the far side clears the circle
+    (that search gives up), the near side does."""
+    start, goal, circle = np.array([-3.0, -4.5]), np.array([30.0, -4.5]), (np.array([0.0, 0.0]), 5.0)
+    points = route(start, goal, [circle])
+    assert len(points) == 3 and points[1][1] < -4.5 and clears(points, [circle])
+
+
 def test_a_route_is_walked_by_arclength():
     r = Route(np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 10.0]]))
     assert r.length == pytest.approx(11.0)

@@ -49,6 +49,7 @@ import numpy as np
 from swarm.control.reference_model import ReferenceModel
 
 LEFT_SHARE = 0.5  # a route passes a circle on its left only where that detour is under this share of the right one
+FARTHEST = 100.0  # radii from a circle's centre beyond which no waypoint is sought
 
 
 @dataclass(frozen=True)
@@ -104,15 +105,17 @@ def _segment_gap(a: np.ndarray, b: np.ndarray, center: np.ndarray) -> tuple[floa
     return float(np.linalg.norm(center - nearest)), nearest
 
 
-def _waypoint(a: np.ndarray, b: np.ndarray, center: np.ndarray, radius: float, side: np.ndarray) -> np.ndarray:
-    """The point center + out side (side a unit vector), out >= radius the least (to 2 %) for which
-    both a-w and w-b clear the circle."""
+def _waypoint(a: np.ndarray, b: np.ndarray, center: np.ndarray, radius: float, side: np.ndarray) -> np.ndarray | None:
+    """The point w = center + out side (side a unit vector), out >= radius the least (to 2 %) for
+    which both a-w and w-b clear the circle; None when no w within :data:`FARTHEST` radii does (an
+    end of the segment beside the circle, on the other side)."""
     out = radius
-    while True:
+    while out <= FARTHEST * radius:
         waypoint = center + out * side
         if min(_segment_gap(a, waypoint, center)[0], _segment_gap(waypoint, b, center)[0]) >= radius * (1.0 - 1e-9):
             return waypoint
         out *= 1.02
+    return None
 
 
 def route(start: np.ndarray, goal: np.ndarray, circles: list[tuple[np.ndarray, float]], passes: int = 32) -> np.ndarray:
@@ -122,8 +125,9 @@ def route(start: np.ndarray, goal: np.ndarray, circles: list[tuple[np.ndarray, f
     The first segment that cuts a circle (the cut nearest its start) gets a waypoint beside the
     circle, square to the segment, far enough out that both new segments clear it: on the segment's
     right, unless the detour on the left is under :data:`LEFT_SHARE` of the one on the right (so that
-    agents that meet head on at an obstacle pass it on the same side, as in traffic); repeated until no segment cuts a circle
-    (or ``passes`` waypoints). Circles that hold the start or the goal are left to the filter."""
+    agents that meet head on at an obstacle pass it on the same side, as in traffic); repeated until
+    no segment cuts a circle (or ``passes`` waypoints). Circles that hold the start or the goal, and
+    a circle that no waypoint on either side clears, are left to the filter."""
     points = [np.asarray(start, dtype=float), np.asarray(goal, dtype=float)]
     usable = [(np.asarray(c, dtype=float), r) for c, r in circles
               if np.linalg.norm(points[0] - c) > r and np.linalg.norm(points[1] - c) > r]
@@ -143,7 +147,11 @@ def route(start: np.ndarray, goal: np.ndarray, circles: list[tuple[np.ndarray, f
         heading = (b - a) / np.linalg.norm(b - a)
         right = np.array([heading[1], -heading[0]])
         sides = [_waypoint(a, b, center, radius, side) for side in (right, -right)]
-        extra = [float(np.linalg.norm(w - a) + np.linalg.norm(b - w) - np.linalg.norm(b - a)) for w in sides]
+        extra = [np.inf if w is None else float(np.linalg.norm(w - a) + np.linalg.norm(b - w) - np.linalg.norm(b - a))
+                 for w in sides]
+        if min(extra) == np.inf:
+            usable = [(c, r) for c, r in usable if c is not center]
+            continue
         points.insert(k + 1, sides[1] if extra[1] < LEFT_SHARE * extra[0] else sides[0])
     return np.array(points)
 
