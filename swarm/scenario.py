@@ -91,11 +91,11 @@ class EstimateSpec(_Strict):
 
 
 class TransitSpec(_Strict):
-    """The planned transit (swarm/control/transit.py): every agent's reference command moves along
-    the straight line from its x0 to its target on one common trapezoidal profile that takes the
-    longest leg at ``speed`` with ramps of ``accel``."""
+    """The planned transit (swarm/control/transit.py): every agent's reference command moves along a
+    route from its x0 to its target, around the circles (in the plane), on one common trapezoidal
+    profile that takes the longest route at ``speed`` with ramps of ``accel``."""
 
-    speed: float = Field(gt=0.0)  # m/s: the peak speed on the longest leg
+    speed: float = Field(gt=0.0)  # m/s: the peak speed on the longest route
     accel: float = Field(gt=0.0)  # m/s^2: the ramps at both ends
     clearance: float = Field(1.0, ge=0.0)  # m: the routes pass circles this far outside their tube
 
