@@ -11,7 +11,10 @@
 - **flight quality**: path length over the straight-line distance (``path_ratio``), the time from
   which the agent stays within ``tolerance`` of its target (``time_to_formation``), and the number of
   direction reversals - successive :data:`REVERSAL_WINDOW` displacements, each longer than
-  :data:`REVERSAL_MIN`, that point more than 90 degrees apart.
+  :data:`REVERSAL_MIN`, that point more than 90 degrees apart; and the number of loops
+  (``loops``): the times the path, sampled every :data:`LOOP_STEP`, crosses its own earlier track
+  after at least :data:`LOOP_MIN` of flight since it was there, outside ``tolerance`` of the target
+  (where a settling vehicle's jitter crosses its own track without looping).
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ STALL_MOTION = 0.1  # m
 REVERSAL_WINDOW = 0.5  # s
 REVERSAL_MIN = 0.05  # m
 DEFAULT_TOLERANCE = 0.1  # m
+LOOP_STEP = 0.25  # s
+LOOP_MIN = 0.5  # m
 
 
 def flight_outcome(t: np.ndarray, x: np.ndarray, targets: np.ndarray, ids: list[int], tolerance: float,
@@ -72,6 +77,7 @@ def flight_outcome(t: np.ndarray, x: np.ndarray, targets: np.ndarray, ids: list[
                        for a, i in enumerate(ids)},
         "time_to_formation": {str(i): time_within(t, error[:, a], tolerance) for a, i in enumerate(ids)},
         "reversals": {str(i): _reversals(t, x[:, a]) for a, i in enumerate(ids)},
+        "loops": {str(i): _loops(t, x[:, a], targets[a], tolerance) for a, i in enumerate(ids)},
     }
 
 
@@ -97,6 +103,31 @@ def _reversals(t: np.ndarray, x: np.ndarray) -> int:
     if len(moves) < 2:
         return 0
     return int(((moves[1:] * moves[:-1]).sum(axis=-1) < 0.0).sum())
+
+
+def _loops(t: np.ndarray, x: np.ndarray, target: np.ndarray, tolerance: float) -> int:
+    """Crossings of one agent's path (x (K, n), the first two axes: the plane) with its own earlier
+    track, sampled every LOOP_STEP, where the two crossing legs are more than LOOP_MIN of path apart
+    and neither ends within ``tolerance`` of ``target`` (m)."""
+    marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, LOOP_STEP))
+    points = x[np.minimum(marks, len(t) - 1), :2]
+    starts, legs = points[:-1], np.diff(points, axis=0)
+    along = np.concatenate(([0.0], np.cumsum(np.linalg.norm(legs, axis=-1))))
+    away = np.linalg.norm(points - target[:2], axis=-1) > tolerance
+    counted = away[:-1] & away[1:]
+    count = 0
+    for k in np.flatnonzero(counted):
+        later = np.flatnonzero(counted & (along[:-1] > along[k + 1] + LOOP_MIN))
+        if not later.size:
+            break
+        gap, other = starts[later] - starts[k], legs[later]
+        cross = legs[k, 0] * other[:, 1] - legs[k, 1] * other[:, 0]
+        parallel = np.abs(cross) < 1e-12
+        cross = np.where(parallel, 1.0, cross)
+        mine = (gap[:, 0] * other[:, 1] - gap[:, 1] * other[:, 0]) / cross  # where on leg k
+        theirs = (gap[:, 0] * legs[k, 1] - gap[:, 1] * legs[k, 0]) / cross  # where on the later leg
+        count += int((~parallel & (mine >= 0.0) & (mine < 1.0) & (theirs >= 0.0) & (theirs < 1.0)).sum())
+    return count
 
 
 def outcome_metrics(asm: Assembly, t: np.ndarray, x: np.ndarray, metrics: dict[str, Any]) -> None:

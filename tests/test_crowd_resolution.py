@@ -74,8 +74,26 @@ def test_a_zig_zag_counts_its_reversals_and_an_agent_beyond_the_bound_is_out():
     x = np.zeros((t.size, 1, 2))
     x[:, 0, 0] = np.where((t // 1.0) % 2 == 0, t % 1.0, 1.0 - t % 1.0)  # 1 m out and back, four times
     out = flight_outcome(t, x, np.array([[1.0, 0.0]]), [7], 0.1, bound=0.5)
-    assert out["reversals"]["7"] == 3
+    assert out["reversals"]["7"] == 3 and out["loops"]["7"] == 0  # back over its own track, not round a loop
     assert out["out_of_bounds"] == [7] and out["bound"] == 0.5
+
+
+def test_a_path_that_circles_once_on_its_way_counts_one_loop_and_jitter_at_the_target_none():
+    """Along x at 1 m/s for 4 s, once round a circle of radius 1 m (2 pi s), on to x = 8 m, then a
+    hover within the tolerance with a 4 cm jitter that crosses its own track many times."""
+    t = np.arange(0.0, 20.0, 0.01)
+    theta = np.clip(t - 4.0, 0.0, 2.0 * np.pi)
+    x = np.zeros((t.size, 1, 2))
+    x[:, 0, 0] = np.minimum(t, 4.0) + np.sin(theta) + np.clip(t - 4.0 - 2.0 * np.pi, 0.0, 4.0)
+    x[:, 0, 1] = 1.0 - np.cos(theta)
+    hover = t > 4.0 + 2.0 * np.pi + 4.0
+    x[hover, 0] += 0.04 * np.stack([np.sin(7.0 * t[hover]), np.cos(11.0 * t[hover])], axis=-1)
+    target = np.array([[8.0, 0.0]])
+    out = flight_outcome(t, x, target, [3], 0.1, None)
+    assert out["loops"]["3"] == 1
+    assert out["reversals"]["3"] >= 1  # the far side of the circle runs back
+    straight = flight_outcome(t, x * np.array([1.0, 0.0]), target, [3], 0.1, None)  # the loop pressed flat
+    assert straight["loops"]["3"] == 0
 
 
 def test_a_stall_is_detected_after_a_window_without_progress_and_the_remedy_lasts_its_hold():
