@@ -235,10 +235,10 @@ class TransitPlan:
         ahead = self.route.at(self.profile.progress(t + self.period)[0])[0]
         return point, point + self.lead @ (ahead - point), sigma
 
-    def offsets(self, sigma: float, present: Iterable[int]) -> np.ndarray:
-        """Delta*_i = sum_j (p_j - p_i) over the neighbours ``present``, at progress sigma < 1 (m)."""
-        own = self.route.at(sigma)[0]
-        total = np.zeros_like(own)
+    def offsets(self, sigma: float, point: np.ndarray, present: Iterable[int]) -> np.ndarray:
+        """Delta*_i = sum_j (p_j - p_i) over the neighbours ``present``, at progress sigma < 1, with
+        p_i = ``point`` (of :meth:`command`) (m)."""
+        total = np.zeros_like(point)
         for j in present:
-            total = total + self.neighbour_routes[j].at(sigma)[0] - own
+            total = total + self.neighbour_routes[j].at(sigma)[0] - point
         return total
