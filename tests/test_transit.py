@@ -102,6 +102,28 @@ def test_the_coupling_is_on_the_planned_offsets():
     assert profile.progress(profile.duration)[0] == 1.0
 
 
+def test_a_stalled_agent_on_its_plan_detours_on_the_side_of_its_route():
+    """copter_4's agent 1, whose route passes obstacle 1 on the north, stalled against the obstacle's
+    tube on its west, a little south of its centre: its detour waypoint (filter.resolution.detour)
+    goes north, towards its plan point, where its target (east, a little south) alone would send it
+    south."""
+    asm = assemble(load_scenario(COPTER_4, ["filter.resolution.detour=1.5"]))
+    routes = asm.transit_routes
+    z = np.array([-16.0, 5.0])  # 0.12 m outside the tube of the obstacle at (-12, 6)
+    plan_point = routes[1].at(0.45)[0]  # on the leg to the waypoint north of the obstacle
+    assert plan_point[1] > 10.0
+    sides = {}
+    for name, anchor in (("plan", plan_point), ("target", asm.targets[0])):
+        ctrl = asm.controller(1)
+        waypoint = None
+        for k in range(100):  # 5 s without progress: longer than the stall window
+            target, _ = ctrl._stall_remedy(0.05 * k, z, None, anchor)
+            waypoint = ctrl.stall.waypoint if ctrl.stall.waypoint is not None else waypoint
+        assert waypoint is not None, name
+        sides[name] = waypoint[1] - z[1]
+    assert sides["plan"] > 1.0 and sides["target"] < -1.0, sides
+
+
 @pytest.mark.parametrize("overrides, key", [(["reference.transit.speed=6.0"], "reference.transit.speed"),
                                             (['controller.law="paper"'], "reference.transit")])
 def test_a_plan_that_cannot_be_flown_is_refused_naming_the_key(overrides, key):

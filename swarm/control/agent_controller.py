@@ -344,7 +344,7 @@ class AgentController:
                 diff = z - sensed.x
                 values.append((diff * diff).sum(axis=1) - (s.pairs.distance + sensed.margin) ** 2)
                 grads.append(2.0 * diff)
-            monitor.waypoint = detour_waypoint(z, s.target, np.concatenate(values), np.concatenate(grads),
+            monitor.waypoint = detour_waypoint(z, anchor, np.concatenate(values), np.concatenate(grads),
                                                spec.detour, spec.reach)
         if not monitor.active(t):
             return anchor, False
