@@ -108,7 +108,10 @@ def _reversals(t: np.ndarray, x: np.ndarray) -> int:
 def _loops(t: np.ndarray, x: np.ndarray, target: np.ndarray, tolerance: float) -> int:
     """Crossings of one agent's path (x (K, n), the first two axes: the plane) with its own earlier
     track, sampled every LOOP_STEP, where the two crossing legs are more than LOOP_MIN of path apart
-    and neither ends within ``tolerance`` of ``target`` (m)."""
+    and neither ends within ``tolerance`` of ``target`` (m); none on a line (n = 1: its turns are
+    reversals)."""
+    if x.shape[-1] < 2:
+        return 0
     marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, LOOP_STEP))
     points = x[np.minimum(marks, len(t) - 1), :2]
     starts, legs = points[:-1], np.diff(points, axis=0)

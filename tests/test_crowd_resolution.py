@@ -94,6 +94,8 @@ def test_a_path_that_circles_once_on_its_way_counts_one_loop_and_jitter_at_the_t
     assert out["reversals"]["3"] >= 1  # the far side of the circle runs back
     straight = flight_outcome(t, x * np.array([1.0, 0.0]), target, [3], 0.1, None)  # the loop pressed flat
     assert straight["loops"]["3"] == 0
+    on_a_line = flight_outcome(t, x[:, :, :1], target[:, :1], [3], 0.1, None)
+    assert on_a_line["loops"]["3"] == 0
 
 
 def test_a_stall_is_detected_after_a_window_without_progress_and_the_remedy_lasts_its_hold():
