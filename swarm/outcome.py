@@ -95,10 +95,15 @@ def _blocked_by(a: int, last: np.ndarray, ids: list[int], h: np.ndarray | None) 
     return out
 
 
+def _every(t: np.ndarray, step: float) -> np.ndarray:
+    """Indices into the sample times t (K,) of the first sample at or after each multiple of
+    ``step`` (s) from t[0] to the end."""
+    return np.minimum(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, step)), len(t) - 1)
+
+
 def _reversals(t: np.ndarray, x: np.ndarray) -> int:
     """Turns of more than 90 degrees between successive REVERSAL_WINDOW displacements of one agent, x (K, n)."""
-    marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, REVERSAL_WINDOW))
-    moves = np.diff(x[marks], axis=0)
+    moves = np.diff(x[_every(t, REVERSAL_WINDOW)], axis=0)
     moves = moves[np.linalg.norm(moves, axis=-1) > REVERSAL_MIN]
     if len(moves) < 2:
         return 0
@@ -112,8 +117,7 @@ def _loops(t: np.ndarray, x: np.ndarray, target: np.ndarray, tolerance: float) -
     reversals)."""
     if x.shape[-1] < 2:
         return 0
-    marks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, LOOP_STEP))
-    points = x[np.minimum(marks, len(t) - 1), :2]
+    points = x[_every(t, LOOP_STEP), :2]
     starts, legs = points[:-1], np.diff(points, axis=0)
     along = np.concatenate(([0.0], np.cumsum(np.linalg.norm(legs, axis=-1))))
     away = np.linalg.norm(points - target[:2], axis=-1) > tolerance

@@ -96,9 +96,9 @@ def test_the_coupling_is_on_the_planned_offsets():
     neighbours = asm.graph.neighbours(2)
     for sigma in (0.0, 0.37, 0.9):
         expected = sum(routes[j].at(sigma)[0] - routes[2].at(sigma)[0] for j in neighbours)
-        assert ctrl._nominal_delta(neighbours, sigma, routes[2].at(sigma)[0]) == pytest.approx(expected)
+        assert ctrl.settings.transit.offsets(sigma, routes[2].at(sigma)[0], neighbours) == pytest.approx(expected)
     done = sum(asm.targets[asm.ids.index(j)] - asm.targets[asm.ids.index(2)] for j in neighbours)
-    assert ctrl._nominal_delta(neighbours, 1.0) == pytest.approx(done)
+    assert ctrl._nominal_delta(neighbours) == pytest.approx(done)
     assert profile.progress(profile.duration)[0] == 1.0
 
 

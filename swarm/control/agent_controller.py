@@ -291,7 +291,10 @@ class AgentController:
             sum_z = sum_z + data.z
         coupling_x = sum_x - k * x
         coupling_z = sum_z - k * z
-        delta_star = self._nominal_delta(neighbours.keys(), sigma, anchor)
+        if sigma < 1.0 and s.transit is not None:  # on the plan: Delta* = sum_j (p_j - p_i), p_i = anchor
+            delta_star = s.transit.offsets(sigma, anchor, neighbours.keys())
+        else:
+            delta_star = self._nominal_delta(neighbours.keys())
         if target is not anchor:  # a detour waypoint in place of p_i: Delta* = sum_j (p_j - w)
             delta_star = delta_star - k * (target - anchor)
             r = target
@@ -481,13 +484,10 @@ class AgentController:
         scale = limit / speed
         return u * scale, motion * scale
 
-    def _nominal_delta(self, present: Iterable[int], sigma: float = 1.0, anchor: np.ndarray | None = None) -> np.ndarray:
-        """Delta*_i = sum_j (p_j - p_i) over the neighbours present: sum_j (x*_j - x*_i), cached per
-        neighbour set, at sigma = 1 (no plan, or past its end), else along the plan's routes from
-        p_i = ``anchor``."""
+    def _nominal_delta(self, present: Iterable[int]) -> np.ndarray:
+        """Delta*_i = sum_j (x*_j - x*_i) over the neighbours present, cached per neighbour set (no
+        plan, or past its end; on the plan, :meth:`TransitPlan.offsets`)."""
         s = self.settings
-        if sigma < 1.0 and s.transit is not None and anchor is not None:
-            return s.transit.offsets(sigma, anchor, present)
         key = frozenset(present)
         cached = self._target_sums.get(key)
         if cached is None:
