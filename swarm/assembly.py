@@ -122,7 +122,7 @@ def _adaptive_law(s: Scenario, design: Design) -> AdaptiveLaw:
         given = [spec.theta1, spec.theta2, spec.theta3, spec.theta4][: len(gains)]
         bounds = tuple((-math.inf, math.inf) if b is None else (float(b[0]), float(b[1])) for b in given)
     return AdaptiveLaw(gains, (n, n, p, n)[: len(gains)], omega_map,
-                       s.adaptation.m0 if s.adaptation.normalise else None, bounds)
+                       s.adaptation.m0 if s.adaptation.normalise else None, s.adaptation.floor, bounds)
 
 
 def _pairs(s: Scenario) -> PairSafety | None:

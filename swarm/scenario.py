@@ -124,7 +124,14 @@ class AdaptationSpec(_Strict):
     Gamma4: Matrix | None = None
     normalise: bool = False
     m0: float = Field(1.0, gt=0.0)
+    floor: float = Field(1.0, ge=1.0)  # least normalising factor: caps each rate at Gamma_k / floor
     bounds: BoundsSpec | None = None
+
+    @model_validator(mode="after")
+    def _floor_of_the_normaliser(self) -> AdaptationSpec:
+        if self.floor != 1.0 and not self.normalise:
+            raise ValueError("floor needs normalise = true (it is a floor under the normaliser; otherwise it does nothing)")
+        return self
 
 
 class ScheduleUpsilon(_Strict):

@@ -64,6 +64,22 @@ def test_adaptive_law_blocks_with_matrix_gains():
     assert np.allclose(law.rate(e, phi), expected)
 
 
+def test_normalised_law_rate_is_capped_by_the_floor_where_the_regressor_is_small():
+    """theta' = -Gamma Omega phi^T / max(floor, 1 + phi^T phi / m0^2): below the floor the law is the
+    plain gradient law divided by the floor; above it the floor changes nothing."""
+    gains = (2 * I2, 3 * I2, 0.5 * I2)
+    omega_map = np.array([[1.0, 0.2], [0.0, -1.0]])
+    plain = AdaptiveLaw(gains, (2, 2, 1), omega_map)
+    floored = AdaptiveLaw(gains, (2, 2, 1), omega_map, normaliser=2.0, floor=40.0)
+    normalised = AdaptiveLaw(gains, (2, 2, 1), omega_map, normaliser=2.0)
+    e = np.array([0.3, -0.7])
+    small = np.array([1.0, 2.0, -1.0, 0.5, 1.0])  # 1 + |phi|^2 / 4 = 2.8 < 40
+    assert np.allclose(floored.rate(e, small), plain.rate(e, small) / 40.0)
+    large = 5.0 * np.array([3.0, 2.0, -4.0, 0.5, 1.0])  # 1 + |phi|^2 / 4 = 188.8 > 40
+    assert np.allclose(floored.rate(e, large), normalised.rate(e, large))
+    assert np.allclose(normalised.rate(e, large), plain.rate(e, large) / (1.0 + large @ large / 4.0))
+
+
 def test_eta_bar_buffer_matches_the_formula():
     from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer
 

@@ -71,6 +71,23 @@ def test_copters_are_safe_and_reach_the_formation():
 
 @pytest.mark.slow
 @pytest.mark.timeout(200)
+@pytest.mark.parametrize("floor, settles", [(None, True), (1.0, False)])
+def test_copters_in_formation_about_the_frame_origin_settle_only_with_the_rate_floor(floor, settles):
+    """copter_4's law on a formation 2 m either side of the origin (sitl/frames_2 on the bundled plant):
+    there phi is small and, without the floor, theta_3 learns at Gamma_3 / (1 + phi^T phi) = 1.7/s, and
+    the copters circle their targets ever wider against their lag; at most Gamma_3 / 40 they settle."""
+    m = run("sitl/frames_2", overrides=() if floor is None else (f"adaptation.floor={floor}",))
+    assert m["safe"] and m["min_interagent_distance"] >= m["safety_radius"]
+    if settles:
+        assert m["converged"] and m["final_formation_error"] < 0.05
+        assert max(m["time_to_formation"].values()) < 20.0, m["time_to_formation"]
+    else:
+        assert not m["converged"] and m["final_formation_error"] > 0.5
+        assert set(m["time_to_formation"].values()) == {None}
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(200)
 def test_heterogeneous_swarm_is_safe_and_converges():
     m = run("hetero_6")
     assert m["safe"]

@@ -63,6 +63,8 @@ def errors_for(doc_changes: dict, overrides=()) -> str:
         ({"obstacles.0.radius": 0.0}, "obstacles[0].radius: Input should be greater than 0"),
         ({"controller.law": "default"}, "adaptation.Gamma4: required"),
         ({"adaptation.Gamma1": [[1.0, 2.0], [0.0, 1.0]]}, "adaptation.Gamma1: must be symmetric"),
+        ({"adaptation.floor": 0.5}, "adaptation.floor: Input should be greater than or equal to 1"),
+        ({"adaptation.floor": 40.0}, "adaptation: floor needs normalise = true"),
     ],
 )
 def test_errors_name_key_and_reason(change, expected):

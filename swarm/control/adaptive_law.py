@@ -2,9 +2,11 @@
 
 Two optional robustifications make the law usable at real sampling rates (docs/real_rates.md):
 
-- normalisation: theta' = -Gamma Omega phi^T / (1 + phi^T phi / m0^2), which bounds the step the
-  law can take in one control period whatever the size of the regressor (absolute positions of
-  ~10 m make the unnormalised law diverge when stepped at 20-50 Hz);
+- normalisation: theta' = -Gamma Omega phi^T / max(floor, 1 + phi^T phi / m0^2), which bounds the
+  step the law can take in one control period whatever the size of the regressor (absolute
+  positions of ~10 m make the unnormalised law diverge when stepped at 20-50 Hz); the floor caps
+  each block's rate at Gamma_k / floor where the regressor is small (near the frame's origin),
+  which a vehicle's lag needs when Gamma is sized for large regressors;
 - box projection: after each step every entry of theta_k is kept in [lo_k, hi_k], assumed bounds
   on the ideal parameters (Remark 5), so that theta stays bounded whatever the data.
 """
@@ -30,6 +32,8 @@ class AdaptiveLaw:
         sign(Lambda) B^T P, so that Omega = omega_map (x - z).
     normaliser : float or None
         m0 of the normalised law (units of the regressor); None for the plain gradient law.
+    floor : float
+        Least value of the normalising factor (>= 1; 1 leaves the law as without it).
     bounds : tuple of (float, float) or None
         Per-block element bounds (lo, hi) of the box projection, or None for no projection.
     """
@@ -38,6 +42,7 @@ class AdaptiveLaw:
     block_sizes: tuple[int, ...]
     omega_map: np.ndarray
     normaliser: float | None = None
+    floor: float = 1.0
     bounds: tuple[tuple[float, float], ...] | None = None
     _stacked: np.ndarray = field(init=False, repr=False)
     _column_block: np.ndarray = field(init=False, repr=False)
@@ -61,7 +66,7 @@ class AdaptiveLaw:
         scaled = (self._stacked @ omega).reshape(len(self.gains), m)
         factor = -scale
         if self.normaliser is not None:
-            factor /= 1.0 + float(regressor @ regressor) / self.normaliser**2
+            factor /= max(self.floor, 1.0 + float(regressor @ regressor) / self.normaliser**2)
         return scaled[self._column_block].T * (factor * regressor)  # the scalar on the (q,) vector, not on (m, q)
 
     def step(self, theta: np.ndarray, error: np.ndarray, regressor: np.ndarray, period: float) -> tuple[np.ndarray, bool]:
