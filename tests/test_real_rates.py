@@ -81,9 +81,9 @@ def test_copters_in_formation_about_the_frame_origin_settle_only_with_the_rate_f
     if settles:
         assert m["converged"] and m["final_formation_error"] < 0.05
         assert max(m["time_to_formation"].values()) < 20.0, m["time_to_formation"]
-    else:
-        assert not m["converged"] and m["final_formation_error"] > 0.5
-        assert set(m["time_to_formation"].values()) == {None}
+    else:  # circling: never within 0.5 m for good, on paths six times the straight line
+        assert not m["converged"] and set(m["time_to_formation"].values()) == {None}
+        assert min(m["path_ratio"].values()) > 3.0, m["path_ratio"]
 
 
 @pytest.mark.slow

@@ -177,6 +177,28 @@ def test_wallclock_run_keeps_its_rate(tmp_path):
     assert 0 < late["p50"] <= late["p99"] <= late["max"] and 0 <= late["behind"] < late["periods"] == 200
 
 
+MONITOR_SHOWS = ("4 agents", "agent   3  tick",
+                 "4 agents, unreadable {'undecodable': ",  # what the monitor itself read
+                 "ALARM: agent 2 rejected ", "ALARM: agent 4 rejected ")  # what agent 3's neighbours rejected, as it happened
+
+
+def _monitor_until(router: str, needed: tuple[str, ...], seconds: float) -> tuple[int, str]:
+    """``swarm monitor`` the ring until its output holds every string of ``needed`` (at most ``seconds``;
+    agents publish their counters once a second of flight time, which a loaded host stretches), then
+    stopped with SIGINT; its exit code and output."""
+    mon = subprocess.Popen([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "paper_ring_adaptive_filter",
+                            "--connect", router, "--seconds", str(seconds)], stdout=subprocess.PIPE, text=True)
+    shown = ""
+    assert mon.stdout is not None
+    for line in mon.stdout:
+        shown += line
+        if all(s in shown for s in needed):
+            break
+    mon.send_signal(signal.SIGINT)
+    rest, _ = mon.communicate(timeout=30)
+    return mon.returncode, shown + rest
+
+
 @pytest.mark.timeout(120)
 def test_monitor_shows_a_live_swarm(tmp_path):
     proc = start_run(RING, tmp_path, "--set", "simulation.duration=60", "--quiet")
@@ -193,8 +215,7 @@ def test_monitor_shows_a_live_swarm(tmp_path):
             forger = threading.Thread(target=forge)
             forger.start()
             try:
-                mon = subprocess.run([sys.executable, "-m", "swarm.cli", "monitor", "--swarm", "paper_ring_adaptive_filter",
-                                      "--connect", router, "--seconds", "4"], capture_output=True, text=True, timeout=60)
+                code, shown = _monitor_until(router, MONITOR_SHOWS, 60.0)
             finally:
                 stop.set()
                 forger.join(5)
@@ -202,12 +223,13 @@ def test_monitor_shows_a_live_swarm(tmp_path):
     finally:
         proc.send_signal(signal.SIGINT)
         finish(proc, 60)
-    assert mon.returncode == 0, mon.stderr
-    assert "4 agents" in mon.stdout and "agent   3  tick" in mon.stdout
-    assert "4 agents, unreadable {'undecodable': " in mon.stdout, mon.stdout  # what the monitor itself read
-    for neighbour in (2, 4):  # what agent 3's neighbours rejected, as it happened
-        assert f"ALARM: agent {neighbour} rejected " in mon.stdout and " undecodable" in mon.stdout, mon.stdout
-    row = next(line for line in mon.stdout.splitlines() if "agent   3  tick" in line)
+    assert code == 0
+    for expected in MONITOR_SHOWS:
+        assert expected in shown, (expected, shown)
+    for neighbour in (2, 4):
+        alarm = next(line for line in shown.splitlines() if line.startswith(f"ALARM: agent {neighbour} rejected "))
+        assert "undecodable" in alarm, alarm
+    row = next(line for line in shown.splitlines() if "agent   3  tick" in line)
     x = row.split("x [")[1].split("]")[0].split()
     assert len(x) == 2 and all(abs(float(v)) < 50.0 for v in x), row  # the position in metres (n = 2)
     assert all_gone(pids)
