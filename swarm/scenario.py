@@ -339,7 +339,7 @@ class Scenario(_Strict):
         """
         return self.model_copy(update={
             "controller": ControllerSpec(law="paper"),
-            "adaptation": self.adaptation.model_copy(update={"normalise": False, "bounds": None}),
+            "adaptation": self.adaptation.model_copy(update={"normalise": False, "floor": 1.0, "bounds": None}),
             "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2", "transit": None}),
             "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0,
                                                      "resolution": ResolutionSpec(mode="none"), "keep_in": False}),

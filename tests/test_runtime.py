@@ -190,12 +190,17 @@ def _monitor_until(router: str, needed: tuple[str, ...], seconds: float) -> tupl
                             "--connect", router, "--seconds", str(seconds)], stdout=subprocess.PIPE, text=True)
     shown = ""
     assert mon.stdout is not None
-    for line in mon.stdout:
-        shown += line
-        if all(s in shown for s in needed):
-            break
-    mon.send_signal(signal.SIGINT)
-    rest, _ = mon.communicate(timeout=30)
+    try:
+        for line in mon.stdout:
+            shown += line
+            if all(s in shown for s in needed):
+                break
+        mon.send_signal(signal.SIGINT)
+        rest, _ = mon.communicate(timeout=30)
+    finally:
+        if mon.poll() is None:  # it did not stop: never leave it behind
+            mon.kill()
+            mon.wait()
     return mon.returncode, shown + rest
 
 
