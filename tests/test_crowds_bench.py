@@ -46,6 +46,11 @@ def test_bench_crowds_prints_each_resolution_asked_for(tmp_path, laws, expected)
     assert set(fig["summary"]) == {f"4/{law}" for law in expected}
     for row in fig["rows"]:
         assert row["safe"] and row["converged"], row
+        assert isinstance(row["reversals"], int) and isinstance(row["loops"], int) and row["loops"] >= 0, row
+    for key, summary in fig["summary"].items():
+        mine = [r for r in fig["rows"] if f"{r['size']}/{r['law']}" == key]
+        assert summary["looped"] == sum(r["loops"] > 0 for r in mine)
+        assert summary["reversals"] == [float(max(r["reversals"] for r in mine))] * 2  # one run: p50 = p90 = its figure
 
 
 def test_swarm_design_names_an_agent_that_starts_outside_the_authority_radius(tmp_path):

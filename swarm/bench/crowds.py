@@ -10,9 +10,9 @@ its metrics: **success** is safe and converged (every agent within the scenario'
 0.1 m, at the end); **unsafe** counts collisions, pairs within the safety radius and divergence (an
 agent beyond the authority radius); **stalled** counts runs with an agent stopped short
 (``metrics.stalled``). Per size: the success rate, the unsafe and stall counts, the time to formation
-(the last agent's ``time_to_formation``; p50 and p90 of the converged runs), the path ratio (the
-worst agent's; p50/p90 over all runs) and the wall time per simulation. The simulations run in
-parallel, one per core.
+(the last agent's ``time_to_formation``; p50 and p90 of the converged runs), the path ratio and the
+direction reversals (the worst agent's; p50/p90 over all runs), the runs in which an agent looped
+(``metrics.loops``) and the wall time per simulation. The simulations run in parallel, one per core.
 """
 
 from __future__ import annotations
@@ -53,7 +53,8 @@ def fly(job: tuple[int, int, int, str]) -> dict[str, Any]:
             "diverged": m["diverged"], "final_error": m["final_formation_error"], "min_h": m["min_h"],
             "min_distance": m["min_interagent_distance"],
             "formation_s": None if None in formation else max(formation),
-            "path_ratio": max(ratios) if ratios else None, "remedies": sum(m["stall_remedies"].values()),
+            "path_ratio": max(ratios) if ratios else None, "reversals": max(m["reversals"].values(), default=0),
+            "loops": sum(m["loops"].values()), "remedies": sum(m["stall_remedies"].values()),
             "wall_s": time.perf_counter() - start}
 
 
@@ -85,6 +86,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return {"runs": len(rows), "success": sum(r["safe"] and r["converged"] for r in rows) / max(1, len(rows)),
             "unsafe": sum(not r["safe"] for r in rows), "stalled": sum(bool(r["stalled"]) for r in rows),
             "formation_s": _percentiles(formation), "path_ratio": _percentiles(ratios),
+            "reversals": _percentiles([r["reversals"] for r in rows]), "looped": sum(r["loops"] > 0 for r in rows),
             "wall_s": float(np.mean([r["wall_s"] for r in rows])) if rows else None}
 
 
@@ -96,12 +98,14 @@ def format_report(fig: dict[str, Any]) -> str:
     """The summary as a table, the baseline beside the default law, and the failed runs."""
     lines = [f"swarm bench crowds: seed {fig['seed']}, {fig['count']} scenarios per size "
              f"(the machine's compute probe: {fig['compute_probe_ms']:.1f} ms)",
-             "size  resolution  success  unsafe  stalled  formation s p50/p90  path ratio p50/p90  wall s/sim"]
+             "size  resolution  success  unsafe  stalled  formation s p50/p90  path ratio p50/p90  "
+             "reversals p50/p90  looped  wall s/sim"]
     for key, row in fig["summary"].items():
         size, law = key.split("/")
         lines.append(f"{size:>4}  {law:<10}  {row['success'] * 100:6.1f}%  {row['unsafe']:6d}  {row['stalled']:7d}  "
                      f"{_fmt(row['formation_s'][0], '9.1f')} / {_fmt(row['formation_s'][1], '5.1f')}  "
                      f"{_fmt(row['path_ratio'][0], '9.2f')} / {_fmt(row['path_ratio'][1], '5.2f')}  "
+                     f"{_fmt(row['reversals'][0], '8.0f')} / {_fmt(row['reversals'][1], '5.0f')}  {row['looped']:6d}  "
                      f"{_fmt(row['wall_s'], '9.1f')}")
     failed = [r for r in fig["rows"] if not (r["safe"] and r["converged"])]
     if failed:
