@@ -18,7 +18,7 @@ from swarm.control.design import Design, design_gains
 from swarm.control.matching import matching_parameters
 from swarm.control.reference_model import ReferenceModel
 from swarm.control.safety_buffer import EtaBarBuffer, ScheduleBuffer, corollary1_error_bound
-from swarm.control.transit import Route, TransitPlan, TransitProfile, route
+from swarm.control.transit import Route, TransitPlan, TransitProfile, rounded, route
 from swarm.graph import Graph
 from swarm.obstacles import build_barriers
 from swarm.scenario import AgentSpec, BrakingSpec, CircleSpec, EtaBarUpsilon, Scenario
@@ -122,7 +122,8 @@ def _adaptive_law(s: Scenario, design: Design) -> AdaptiveLaw:
         given = [spec.theta1, spec.theta2, spec.theta3, spec.theta4][: len(gains)]
         bounds = tuple((-math.inf, math.inf) if b is None else (float(b[0]), float(b[1])) for b in given)
     return AdaptiveLaw(gains, (n, n, p, n)[: len(gains)], omega_map,
-                       s.adaptation.m0 if s.adaptation.normalise else None, s.adaptation.floor, bounds)
+                       s.adaptation.m0 if s.adaptation.normalise else None, s.adaptation.floor, bounds,
+                       s.adaptation.normalise == "blocks")
 
 
 def _pairs(s: Scenario) -> PairSafety | None:
@@ -130,7 +131,7 @@ def _pairs(s: Scenario) -> PairSafety | None:
     if spec is None or not spec.enabled:
         return None
     return PairSafety(spec.safety_radius + spec.margin, spec.sensing_radius, spec.alpha, spec.responsibility, spec.use_velocity,
-                      _braking(spec.braking))
+                      spec.reciprocal, _braking(spec.braking))
 
 
 def _braking(spec: BrakingSpec | None) -> Braking | None:
@@ -198,6 +199,7 @@ class Assembly:
             filter_enabled=s.filter.enabled,
             constraint=s.filter.constraint,
             alpha0=s.filter.alpha0,
+            collision_cone=s.filter.obstacle_condition == "cone",
             buffer=_buffer(s, design),
             pairs=_pairs(s),
             limits=InputLimits(s.limits.speed, s.limits.accel),
@@ -212,15 +214,19 @@ class Assembly:
     @cached_property
     def transit_routes(self) -> dict[int, Route] | None:
         """Every agent's route of the planned transit (:func:`swarm.control.transit.route`: around the
-        circles, inflated by the tube and ``reference.transit.clearance``), by id; None without
-        ``reference.transit``."""
+        circles, inflated by the tube and ``reference.transit.clearance``; its corners rounded by
+        :func:`swarm.control.transit.rounded` to ``turn_radius``, half the clearance outside the
+        tubes), by id; None without ``reference.transit``."""
         spec = self.scenario.reference.transit
         if spec is None:
             return None
-        margin = self.scenario.filter.tube + spec.clearance
-        circles = [(np.asarray(o.center, dtype=float), o.radius + margin) for o in self.scenario.obstacles
+        tube = self.scenario.filter.tube
+        circles = [(np.asarray(o.center, dtype=float), o.radius + tube) for o in self.scenario.obstacles
                    if isinstance(o, CircleSpec) and self.scenario.n == 2]  # routes are planned in the plane
-        return {i: Route(route(self.x0[k], self.targets[k], circles)) for k, i in enumerate(self.ids)}
+        around = [(c, r + spec.clearance) for c, r in circles]
+        corners = [(c, r + 0.5 * spec.clearance) for c, r in circles]
+        return {i: Route(rounded(route(self.x0[k], self.targets[k], around), spec.turn_radius, corners))
+                for k, i in enumerate(self.ids)}
 
     @cached_property
     def transit_profile(self) -> TransitProfile | None:

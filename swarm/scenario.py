@@ -98,6 +98,7 @@ class TransitSpec(_Strict):
     speed: float = Field(gt=0.0)  # m/s: the peak speed on the longest route
     accel: float = Field(gt=0.0)  # m/s^2: the ramps at both ends
     clearance: float = Field(1.0, ge=0.0)  # m: the routes pass circles this far outside their tube
+    turn_radius: float = Field(0.0, ge=0.0)  # m: the routes' corners rounded by arcs this wide; 0: sharp corners
 
 
 class ReferenceSpec(_Strict):
@@ -122,7 +123,7 @@ class AdaptationSpec(_Strict):
     Gamma2: Matrix
     Gamma3: Matrix
     Gamma4: Matrix | None = None
-    normalise: bool = False
+    normalise: bool | Literal["blocks"] = False  # "blocks": each block by its own regressor (swarm/control/adaptive_law.py)
     m0: float = Field(1.0, gt=0.0)
     floor: float = Field(1.0, ge=1.0)  # least normalising factor: caps each rate at Gamma_k / floor
     bounds: BoundsSpec | None = None
@@ -197,6 +198,7 @@ class FilterSpec(_Strict):
     upsilon: Annotated[Union[ScheduleUpsilon, EtaBarUpsilon], Field(discriminator="mode")]
     tube: float = Field(0.0, ge=0.0)
     constraint: Literal["continuous", "sampled"] = "sampled"
+    obstacle_condition: Literal["barrier", "cone"] = "barrier"  # cone: circles in the plane (swarm/control/collision_cone.py)
     resolution: ResolutionSpec = ResolutionSpec()
     keep_in: bool = True  # keep the reference within the authority radius less the tube
 
@@ -209,7 +211,14 @@ class InteragentSpec(_Strict):
     alpha: float = Field(gt=0.0)
     responsibility: float = Field(0.5, gt=0.0, le=1.0)
     use_velocity: bool = False
+    reciprocal: bool = False  # the condition in the frame of the pair's (weighted) mean velocity
     braking: BrakingSpec | None = None  # None: the pair condition is linear, alpha h
+
+    @model_validator(mode="after")
+    def _one_frame(self) -> InteragentSpec:
+        if self.use_velocity and self.reciprocal:
+            raise ValueError("use_velocity and reciprocal both count the other's velocity: choose one")
+        return self
 
 
 class LimitsSpec(_Strict):
@@ -332,8 +341,8 @@ class Scenario(_Strict):
         """The same scenario flown with the paper's law and nothing added (for comparisons).
 
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
-        reference model with c = 1/lambda2, the continuous barrier condition without a tube, no
-        inter-agent barrier (its safety radius still judges the run), no input limits, no tracking
+        reference model with c = 1/lambda2, the continuous barrier condition (not the collision
+        cone) without a tube, no inter-agent barrier (its safety radius still judges the run), no input limits, no tracking
         bound, no deadlock resolution, no keep-in ball and no planned transit.  Plant,
         estimates, gains, obstacles, rates and network stay as they are.
         """
@@ -341,7 +350,7 @@ class Scenario(_Strict):
             "controller": ControllerSpec(law="paper"),
             "adaptation": self.adaptation.model_copy(update={"normalise": False, "floor": 1.0, "bounds": None}),
             "reference": self.reference.model_copy(update={"feedback": 0.0, "c": "1/lambda2", "transit": None}),
-            "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0,
+            "filter": self.filter.model_copy(update={"constraint": "continuous", "tube": 0.0, "obstacle_condition": "barrier",
                                                      "resolution": ResolutionSpec(mode="none"), "keep_in": False}),
             "interagent": None if self.interagent is None else self.interagent.model_copy(update={"enabled": False}),
             "limits": LimitsSpec(),
@@ -372,6 +381,11 @@ def _cross_problems(s: Scenario) -> list[str]:
     out: list[str] = []
     n = s.n
     ids = [a.id for a in s.agents]
+    if s.filter.obstacle_condition == "cone" and n != 2:
+        out.append(f"filter.obstacle_condition: the collision cone is a row in the plane (n = 2), but n = {n}")
+    if s.filter.obstacle_condition == "cone" and s.filter.alpha0 * s.control_period > 1.0:
+        out.append(f"filter.obstacle_condition: the cone's horizon 1/alpha0 = {1.0 / s.filter.alpha0:g} s is shorter than "
+                   f"the control period {s.control_period:g} s (a held step could then cross a circle)")
     res = s.filter.resolution
     if res.mode == "circulation" and n != 2:
         out.append(f"filter.resolution.mode: circulation turns the motion in the plane (n = 2), but n = {n}")

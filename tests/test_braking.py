@@ -1,4 +1,5 @@
-"""The braking class-K function of the pair condition: its closed form, its class-K properties, and a follower."""
+"""The pair condition between copters in file: the braking class-K function (its closed form, its
+class-K properties, a follower) and the condition in the pair's own frame (interagent.reciprocal)."""
 
 import numpy as np
 import pytest
@@ -38,11 +39,12 @@ def test_it_is_class_k_linear_at_the_boundary_and_never_asks_more_than_its_decel
     assert v[-1] == pytest.approx(np.sqrt(2 * BRAKING.accel * DISTANCES[-1]), rel=0.15)
 
 
-def fly(overrides: list[str], braking: bool) -> tuple:
+def fly(overrides: list[str], braking: bool, reciprocal: bool = False) -> tuple:
     """copter_4's copters and gains with other agents, no planned transit, no wind or bias; with its
-    braking pair condition or with the linear one."""
+    braking pair condition or with the linear one, on the agent's own motion or in the pair's frame."""
     s = load_scenario(SCENARIOS / "copter_4.toml", overrides + ["simulation.duration=15.0", "plant.copter.wind=[0.0, 0.0]",
-                                                                "plant.Xi=[[0.0], [0.0]]", "graph.edges=[[1, 2]]"])
+                                                                "plant.Xi=[[0.0], [0.0]]", "graph.edges=[[1, 2]]",
+                                                                f"interagent.reciprocal={str(reciprocal).lower()}"])
     update = {"reference": s.reference.model_copy(update={"transit": None})}
     if not braking:
         update["interagent"] = s.interagent.model_copy(update={"braking": None})
@@ -51,14 +53,28 @@ def fly(overrides: list[str], braking: bool) -> tuple:
     return result.series, metrics_of(asm, result)
 
 
+IN_FILE = ['agents=[{id=1, x0=[-30.0, 0.0], target=[10.0, 0.0]}, {id=2, x0=[-22.0, 0.0], target=[18.0, 0.0]}]', "obstacles=[]"]
+
+
 def test_a_follower_is_not_held_back_as_far_by_the_one_ahead():
-    """Two copters in file 8 m apart fly the same way: with the linear pair condition the follower may
-    close on the one ahead at 0.075 (d^2 - 9) / d m/s and is 21 m short after 15 s; braking, under half
-    that. Neither comes within the pair distance."""
-    overrides = ['agents=[{id=1, x0=[-30.0, 0.0], target=[10.0, 0.0]}, {id=2, x0=[-22.0, 0.0], target=[18.0, 0.0]}]', "obstacles=[]"]
+    """Two copters in file 8 m apart fly the same way: with the linear pair condition on the
+    follower's own motion it may close on the one ahead at 0.075 (d^2 - 9) / d m/s and is 21 m short
+    after 15 s; braking, under half that. Neither comes within the pair distance."""
+    overrides = IN_FILE
     short = {}
     for braking in (False, True):
         series, m = fly(overrides, braking)
         assert m["safe"] and m["min_interagent_distance"] >= m["safety_radius"]
         short[braking] = float(np.linalg.norm(series.x[-1, 0] - [10.0, 0.0]))
     assert short[True] < 0.5 * short[False], short
+
+
+def test_in_the_pairs_frame_a_follower_flies_as_though_alone():
+    """The same file in the frame of the pair's mean velocity: the follower is held back by nothing
+    but its own flight (its shortfall after 15 s within 0.1 m of the one with no pair condition at
+    all, where on its own motion it is 21 m short), and neither comes within the pair distance."""
+    series, m = fly(IN_FILE, braking=False, reciprocal=True)
+    assert m["safe"] and m["min_interagent_distance"] >= m["safety_radius"]
+    alone, _ = fly(IN_FILE + ["interagent.enabled=false"], braking=False)
+    short = [float(np.linalg.norm(run.x[-1, 0] - [10.0, 0.0])) for run in (series, alone)]
+    assert short[0] < short[1] + 0.1, short

@@ -80,6 +80,24 @@ def test_normalised_law_rate_is_capped_by_the_floor_where_the_regressor_is_small
     assert np.allclose(normalised.rate(e, large), plain.rate(e, large) / (1.0 + large @ large / 4.0))
 
 
+def test_normalised_per_block_each_block_is_divided_by_its_own_regressor():
+    """theta_k' = -Gamma_k Omega phi_k^T / max(floor, 1 + phi_k^T phi_k / m0^2): the block of a bounded
+    regressor (omega = 1) learns at the same rate however large the positions in the other blocks."""
+    gains = (2 * I2, 3 * I2, 0.5 * I2)
+    omega_map = np.array([[1.0, 0.2], [0.0, -1.0]])
+    plain = AdaptiveLaw(gains, (2, 2, 1), omega_map)
+    blocks = AdaptiveLaw(gains, (2, 2, 1), omega_map, normaliser=2.0, floor=1.0, per_block=True)
+    joint = AdaptiveLaw(gains, (2, 2, 1), omega_map, normaliser=2.0)
+    e = np.array([0.3, -0.7])
+    for far in (1.0, 30.0):
+        phi = np.array([3.0 * far, -far, 2.0 * far, 0.5, 1.0])
+        rate, bare = blocks.rate(e, phi), plain.rate(e, phi)
+        for cols in (slice(0, 2), slice(2, 4), slice(4, 5)):
+            assert np.allclose(rate[:, cols], bare[:, cols] / (1.0 + phi[cols] @ phi[cols] / 4.0))
+        assert np.allclose(rate[:, 4], bare[:, 4] / 1.25)  # theta_3's rate: the same near and far
+        assert np.allclose(joint.rate(e, phi)[:, 4], bare[:, 4] / (1.0 + phi @ phi / 4.0))  # falls with the positions
+
+
 def test_eta_bar_buffer_matches_the_formula():
     from swarm.control.safety_buffer import BufferInputs, EtaBarBuffer
 

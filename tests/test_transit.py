@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from swarm.assembly import assemble
-from swarm.control.transit import Route, TransitProfile, route
+from swarm.control.transit import ARC_STEP, Route, TransitProfile, rounded, route
 from swarm.scenario import LimitsSpec, ScenarioError, load_scenario
 
 from conftest import SCENARIOS
@@ -61,6 +61,35 @@ def test_a_route_from_beside_a_circle_goes_round_its_near_side():
     start, goal, circle = np.array([-3.0, -4.5]), np.array([30.0, -4.5]), (np.array([0.0, 0.0]), 5.0)
     points = route(start, goal, [circle])
     assert len(points) == 3 and points[1][1] < -4.5 and clears(points, [circle])
+
+
+def headings(points: np.ndarray) -> np.ndarray:
+    legs = np.diff(points, axis=0)
+    return np.arctan2(legs[:, 1], legs[:, 0])
+
+
+def test_rounded_corners_are_arcs_tangent_to_both_legs_that_keep_out_of_the_circles():
+    """copter_4's routes rounded to 8 m: every turn between two legs is at most one arc step (the
+    heading is continuous along the route up to the sampling of the arc), the arcs keep the radius
+    asked for where it fits, and the route still clears every circle by half the clearance; an arc
+    that would cut into a circle is made tighter, down to a sharp corner."""
+    asm = assemble(load_scenario(COPTER_4, ["reference.transit.turn_radius=8.0"]))
+    sharp = assemble(load_scenario(COPTER_4, ["reference.transit.turn_radius=0.0"])).transit_routes
+    tube, clearance = asm.scenario.filter.tube, asm.scenario.reference.transit.clearance
+    circles = [(np.array(o.center), o.radius + tube + 0.5 * clearance) for o in asm.scenario.obstacles]
+    for i, r in asm.transit_routes.items():
+        turns = np.abs(np.angle(np.exp(1j * np.diff(headings(r.points)))))
+        assert turns.max() <= ARC_STEP + 1e-9, (i, np.degrees(turns.max()))
+        assert clears(r.points, circles)
+        assert r.points[0] == pytest.approx(sharp[i].points[0]) and r.points[-1] == pytest.approx(sharp[i].points[-1])
+        assert r.length <= sharp[i].length  # an arc is shorter than the two legs it replaces
+        assert np.abs(np.degrees(np.diff(headings(sharp[i].points)))).max() > 5.0  # every route had a corner
+    corner = np.array([[0.0, 0.0], [20.0, 0.0], [20.0, 20.0]])  # a right angle: at r = 8 the arc's centre is (12, 8)
+    assert np.linalg.norm(rounded(corner, 8.0, [])[1:-1] - [12.0, 8.0], axis=1) == pytest.approx(8.0)
+    assert np.linalg.norm(rounded(corner, 16.0, [])[1:-1] - [12.0, 8.0], axis=1) == pytest.approx(8.0)  # 16 needs 16 m of leg
+    inside = [(np.array([17.0, 3.0]), 1.0)]  # 0.9 m from the 8 m arc, 2.6 m from the 4 m one (centre (16, 4))
+    assert np.linalg.norm(rounded(corner, 8.0, inside)[1:-1] - [16.0, 4.0], axis=1) == pytest.approx(4.0)
+    assert rounded(corner, 8.0, [(np.array([20.0, 0.0]), 4.0)]).tolist() == corner.tolist()  # every arc cuts it: sharp
 
 
 def test_a_route_is_walked_by_arclength():

@@ -14,9 +14,10 @@ from typing import Iterable, Literal, Mapping
 import numpy as np
 
 from swarm.control.adaptive_law import AdaptiveLaw
-from swarm.control.barriers import BarrierField
+from swarm.control.barriers import BarrierField, Circles
 from swarm.control.braking import Braking
 from swarm.control.circulation import circulate
+from swarm.control.collision_cone import cone_bounds
 from swarm.control.gcbf import barrier_rows
 from swarm.control.input_limits import inner_polytope, velocity_rows
 from swarm.control.qp_filter import INPUT_LIMIT, KEEP_IN, OBSTACLE, OTHER_AGENT, FilterStatus, GcbfFilter
@@ -58,6 +59,10 @@ class PairSafety:
         Share of the decay rate agent i takes on (0.5: each of the two agents does half).
     use_velocity : bool
         Account for the other agent's velocity (its motion over the step is subtracted).
+    reciprocal : bool
+        Take the condition in the frame that moves at (1 - rho) v_i + rho v_j (rho the
+        responsibility; the pair's mean velocity at 0.5), v_i this agent's last velocity and v_j the
+        other's: see :meth:`AgentController._pair_rows`.
     braking : Braking or None
         The braking class-K function in place of the linear alpha (never below it); None: linear.
     """
@@ -67,6 +72,7 @@ class PairSafety:
     alpha: float
     responsibility: float = 0.5
     use_velocity: bool = False
+    reciprocal: bool = False
     braking: Braking | None = None
 
 
@@ -124,6 +130,9 @@ class ControllerSettings:
         The barrier condition on z' (paper) or on the held step z_{k+1} - z_k (see ``gcbf``).
     alpha0 : float
         Class-K gain of the obstacle condition (1/s).
+    collision_cone : bool
+        Circles in the plane get the collision-cone row (:mod:`swarm.control.collision_cone`, horizon
+        1 / alpha0) in place of the barrier condition's; other obstacles keep theirs.
     buffer : ScheduleBuffer or EtaBarBuffer
         Safety buffer upsilon.
     pairs : PairSafety or None
@@ -156,6 +165,7 @@ class ControllerSettings:
     constraint: Literal["continuous", "sampled"]
     alpha0: float
     buffer: ScheduleBuffer | EtaBarBuffer
+    collision_cone: bool = False
     pairs: PairSafety | None = None
     limits: InputLimits = InputLimits()
     tracking_bound: float | None = None
@@ -226,6 +236,7 @@ class AgentController:
         self._last_drift = np.zeros(n)
         self._last_regressor_norm = 0.0
         self._last_command = np.zeros(n)
+        self._velocity = np.zeros(n)  # z's motion over the last step / T (m/s)
         self._zero = np.zeros(n)
         self._target_sums: dict[frozenset[int], np.ndarray] = {}
         self._polytope = inner_polytope(n)
@@ -241,6 +252,7 @@ class AgentController:
         """Put the reference state at the plant state x, shape (n,) (m): z(t) = x(t), as z0 = x(t0)
         at the start, for a controller that takes over a flight in progress."""
         self.z = np.array(x, dtype=float)
+        self._velocity = np.zeros_like(self.z)
 
     def rejoin(self) -> None:
         """Mark a controller that takes over a flight in progress (a restarted agent): it reports that
@@ -331,6 +343,7 @@ class AgentController:
             self.theta, projected = s.adaptive_law.step(self.theta, x - z, regressor, ref.period)
             self.projections += projected
         self.z = z_free - ref.step_map @ delta
+        self._velocity = (self.z - z) / ref.period
         tracking = self._tracking(x, z)
         return ControlOutput(u=u, z=z, delta=delta, h_z=h_z, status=status, tracking=tracking and not decoupled)
 
@@ -444,12 +457,49 @@ class AgentController:
         s = self.settings
         free, motion_map, scale = motion
         upsilon = s.buffer(inputs, field, s.alpha0)
-        return barrier_rows(h, field.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale)
+        g_mat, g_vec = barrier_rows(h, field.gradient(z), free, motion_map, s.alpha0 * scale, upsilon * scale)
+        if s.collision_cone and field is s.barriers and z.size == 2:
+            self._cone_rows(z, field, upsilon / s.alpha0, motion, g_mat, g_vec)
+        return g_mat, g_vec
+
+    def _cone_rows(self, z: np.ndarray, field: BarrierField, levels: np.ndarray,
+                   motion: tuple[np.ndarray, np.ndarray, float], g_mat: np.ndarray, g_vec: np.ndarray) -> None:
+        """Put the collision-cone row of every circle of ``field`` in place of its barrier row in
+        (``g_mat``, ``g_vec``), for the circle grown to the buffer's level set {h = ``levels``} (K,),
+        tangent at this agent's last velocity (:mod:`swarm.control.collision_cone`)."""
+        free, motion_map, scale = motion
+        start = 0
+        for group in field.groups:
+            rows = slice(start, start + len(group))
+            start += len(group)
+            if not isinstance(group, Circles):
+                continue
+            normals, bounds, usable = cone_bounds(z, group.centers, group.radii_at(levels[rows]),
+                                                  1.0 / self.settings.alpha0, self._velocity)
+            index = np.flatnonzero(usable) + rows.start  # n^T (free - M Delta) / scale >= b
+            g_mat[index] = normals[usable] @ motion_map
+            g_vec[index] = normals[usable] @ free - scale * bounds[usable]
 
     def _pair_rows(self, z: np.ndarray, sensed: SensedAgents, free: np.ndarray, motion_map: np.ndarray,
                    scale: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Inter-agent rows against every sensed agent within range: dh/dt >= -responsibility alpha h,
-        or with ``pairs.braking`` -responsibility rate(s) h (:mod:`swarm.control.braking`)."""
+        or with ``pairs.braking`` -responsibility rate(s) h (:mod:`swarm.control.braking`).
+
+        Without ``use_velocity`` or ``reciprocal``, dh/dt counts this agent's motion only: the other
+        is taken as standing still, and one that flies beside or ahead of this one holds it back as
+        one at rest would. With ``reciprocal`` (rho the responsibility, g = dh/dz_i), the row is
+
+            g^T (z_i' - w) >= -rho beta,     w = (1 - rho) v_i + rho v_j,
+
+        with v_i this agent's last velocity and v_j the other's: each agent takes its share rho of
+        the excess of the pair's closing over the budget beta, from the velocities both have now.
+        Two agents with shares summing to 1 that see the same velocities have rows that add up to
+        g^T (z_i' - z_j') >= -beta (g_ji = -g_ij where each vehicle is on its reference): the
+        pair's condition, whoever flies. The row is the same in every frame that moves at a
+        constant velocity: two agents flying side by side are free to, where the condition on z_i'
+        alone holds each to the closing of one flying at the other at rest (the reciprocal velocity
+        obstacles' split, van den Berg et al. 2011). Velocities a period old or more (delay, loss)
+        make the sum hold only to what they changed since."""
         pairs = self.settings.pairs
         assert pairs is not None
         diff = z - sensed.x
@@ -459,9 +509,12 @@ class AgentController:
             return None
         h = squared[near] - (pairs.distance + sensed.margin[near]) ** 2  # a reckoned one: D + its margin
         grad = 2.0 * diff[near]
-        carried = 0.0
+        carried: float | np.ndarray = 0.0
         if pairs.use_velocity:
             carried = (grad * sensed.v[near]).sum(axis=1) * scale
+        elif pairs.reciprocal:
+            frame = (1.0 - pairs.responsibility) * self._velocity + pairs.responsibility * sensed.v[near]
+            carried = (grad * frame).sum(axis=1) * scale
         decay: float | np.ndarray = pairs.alpha
         if pairs.braking is not None:  # d' >= -alpha_b(d - D) is h' >= -2 d rate(d - D) (d - D) = -(2 d / (d + D)) rate h
             d, reach = np.sqrt(squared[near]), pairs.distance + sensed.margin[near]

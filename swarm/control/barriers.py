@@ -74,6 +74,12 @@ class Circles:
     def inflated(self, margin: float) -> Circles:
         return Circles(self.centers, self.radii + margin, self.form)
 
+    def radii_at(self, levels: np.ndarray) -> np.ndarray:
+        """The radii (K,) of the level sets {h_k = levels_k >= 0} (m; levels in the units of h)."""
+        if self.form == "squared":
+            return np.sqrt(self.radii**2 + levels)
+        return self.radii + levels
+
     def kappa1(self, p: np.ndarray, radius: float) -> np.ndarray:
         if self.form == "distance":
             return np.ones(len(self))

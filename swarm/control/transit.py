@@ -15,10 +15,11 @@ The plan, from the scenario (the same for every agent, so nothing is exchanged):
     p_i(t) = route_i(sigma(t)),     sigma: [0, T] -> [0, 1],
 
 with route_i the polyline from x0_i to x*_i of :func:`route` (in the plane, around the circles
-inflated by the tube and a clearance; a straight line otherwise) walked by the share sigma of its
-length, and sigma the trapezoidal speed profile that takes the longest route at ``speed`` (m/s)
-with ramps of ``accel`` (m/s^2) at both ends; T is its duration, the same for all. The reference
-command is the plan point led by the reference model's own lag,
+inflated by the tube and a clearance; a straight line otherwise), its corners rounded by
+:func:`rounded` (arcs of ``turn_radius`` m, kept outside the tubes by half the clearance), walked
+by the share sigma of its length, and sigma the trapezoidal speed profile that takes the longest
+route at ``speed`` (m/s) with ramps of ``accel`` (m/s^2) at both ends; T is its duration, the
+same for all. The reference command is the plan point led by the reference model's own lag,
 
     r_i(t) = p_i(t) - A_m^-1 p_i'(t)     (in its sampled form, :meth:`TransitPlan.command`),
 
@@ -50,6 +51,7 @@ from swarm.control.reference_model import ReferenceModel
 
 LEFT_SHARE = 0.5  # a route passes a circle on its left only where that detour is under this share of the right one
 FARTHEST = 100.0  # radii from a circle's centre beyond which no waypoint is sought
+ARC_STEP = math.radians(5.0)  # the largest turn between two points of a rounded corner
 
 
 @dataclass(frozen=True)
@@ -154,6 +156,50 @@ def route(start: np.ndarray, goal: np.ndarray, circles: list[tuple[np.ndarray, f
             continue
         points.insert(k + 1, sides[1] if extra[1] < LEFT_SHARE * extra[0] else sides[0])
     return np.array(points)
+
+
+def _arc(before: np.ndarray, corner: np.ndarray, after: np.ndarray, radius: float) -> np.ndarray | None:
+    """The points (every :data:`ARC_STEP` rad or closer) of the arc of ``radius`` m tangent to the
+    legs before-corner and corner-after, from its tangent point on the first leg to the one on the
+    second, shape (K, 2); None where the legs are in line or too short for the arc (its tangent
+    points more than half a leg from the corner)."""
+    first, second = corner - before, after - corner
+    len1, len2 = float(np.linalg.norm(first)), float(np.linalg.norm(second))
+    u1, u2 = first / len1, second / len2
+    turn = math.acos(min(1.0, max(-1.0, float(u1 @ u2))))
+    if turn < 1e-6:
+        return None
+    cut = radius * math.tan(0.5 * turn)  # from the corner to each tangent point
+    if cut > 0.5 * min(len1, len2):
+        return None
+    left = 1.0 if u1[0] * u2[1] - u1[1] * u2[0] > 0.0 else -1.0
+    centre = corner - cut * u1 + radius * left * np.array([-u1[1], u1[0]])
+    start = corner - cut * u1 - centre
+    angles = math.atan2(start[1], start[0]) + left * np.linspace(0.0, turn, max(2, math.ceil(turn / ARC_STEP) + 1))
+    return centre + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+
+
+def rounded(points: np.ndarray, radius: float, circles: list[tuple[np.ndarray, float]]) -> np.ndarray:
+    """The polyline ``points`` (K, 2) with each corner replaced by a circular arc tangent to both of
+    its legs, of ``radius`` m or, where that arc would come within a circle (centre, radius in m) of
+    ``circles`` or need more than half a leg, the largest of radius / 2^k that does not (a sharp
+    corner when none down to radius / 2^8 does), shape (K', 2).
+
+    Why: at a corner the plan's velocity turns at once, which no vehicle flies - it overshoots the
+    corner by its lag; on an arc of radius rho the plan asks v^2 / rho of lateral acceleration."""
+    if radius <= 0.0 or len(points) < 3:
+        return points
+    out = [points[0]]
+    for k in range(1, len(points) - 1):
+        arc = None
+        for halving in range(9):
+            arc = _arc(out[-1], points[k], points[k + 1], radius / 2.0**halving)
+            if arc is not None and all(float(np.min(np.linalg.norm(arc - c, axis=1))) >= r for c, r in circles):
+                break
+            arc = None
+        out.extend([points[k]] if arc is None else list(arc))
+    out.append(points[-1])
+    return np.array(out)
 
 
 @dataclass(frozen=True)
