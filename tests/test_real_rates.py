@@ -58,7 +58,8 @@ def test_link_blip_recovers():
 @pytest.mark.timeout(300)
 def test_copters_are_safe_and_reach_the_formation():
     """copter_4: safe with its clearances, each copter within 0.5 m of its target from 25 s on at the
-    latest, on a path at most 1.15 times the straight line (docs/crowds.md, flight quality)."""
+    latest, on a path at most 1.15 times the straight line and without a loop (docs/crowds.md,
+    flight quality)."""
     m = run("copter_4")
     assert m["safe"] and not m["collided_agents"]
     assert m["min_interagent_distance"] >= m["safety_radius"]
@@ -67,6 +68,7 @@ def test_copters_are_safe_and_reach_the_formation():
     assert m["formation_tolerance"] == 0.5
     assert max(m["time_to_formation"].values()) < 25.0, m["time_to_formation"]
     assert max(m["path_ratio"].values()) <= 1.15, m["path_ratio"]
+    assert not any(m["loops"].values()), m["loops"]
 
 
 @pytest.mark.slow
