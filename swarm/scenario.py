@@ -217,7 +217,8 @@ class InteragentSpec(_Strict):
     @model_validator(mode="after")
     def _one_frame(self) -> InteragentSpec:
         if self.use_velocity and self.reciprocal:
-            raise ValueError("use_velocity and reciprocal both count the other's velocity: choose one")
+            raise ValueError("use_velocity and reciprocal are both true, and both count the other agent's velocity: "
+                             "set one of them")
         return self
 
 
@@ -342,9 +343,9 @@ class Scenario(_Strict):
 
         Paper law (with the two sign fixes), plain gradient adaptation without projection, open-loop
         reference model with c = 1/lambda2, the continuous barrier condition (not the collision
-        cone) without a tube, no inter-agent barrier (its safety radius still judges the run), no input limits, no tracking
-        bound, no deadlock resolution, no keep-in ball and no planned transit.  Plant,
-        estimates, gains, obstacles, rates and network stay as they are.
+        cone) without a tube, no inter-agent barrier (its safety radius still judges the run), no
+        input limits, no tracking bound, no deadlock resolution, no keep-in ball and no planned
+        transit.  Plant, estimates, gains, obstacles, rates and network stay as they are.
         """
         return self.model_copy(update={
             "controller": ControllerSpec(law="paper"),

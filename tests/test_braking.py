@@ -6,7 +6,7 @@ import pytest
 
 from swarm.assembly import assemble
 from swarm.control.braking import Braking
-from swarm.scenario import load_scenario
+from swarm.scenario import ScenarioError, load_scenario
 from swarm.sim.simulator import simulate
 from swarm.sim.run import metrics_of
 
@@ -78,3 +78,9 @@ def test_in_the_pairs_frame_a_follower_flies_as_though_alone():
     alone, _ = fly(IN_FILE + ["interagent.enabled=false"], braking=False)
     short = [float(np.linalg.norm(run.x[-1, 0] - [10.0, 0.0])) for run in (series, alone)]
     assert short[0] < short[1] + 0.1, short
+
+
+def test_the_pairs_frame_and_the_others_velocity_in_full_cannot_both_be_asked_for():
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(SCENARIOS / "copter_4.toml", ["interagent.use_velocity=true", "interagent.reciprocal=true"])
+    assert "interagent" in str(err.value) and "use_velocity" in str(err.value) and "reciprocal" in str(err.value)

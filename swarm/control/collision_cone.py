@@ -26,8 +26,8 @@ outside the circle: h >= 0 holds at any sampling rate, as with the barrier condi
 
 What it gives and what it does not: at v_0 = 0 the row is the barrier condition's (closing speed at
 most alpha0 h); every velocity that condition allows is outside VO, so a v_0 it allows the row
-allows too, and an agent may keep a heading that misses the circle at any speed; a heading into the circle is cut back to the nearest that misses
-it, which can be a turn rather than a slow-down. It does not bound the lateral acceleration of an
+allows too, and an agent may keep a heading that misses the circle at any speed; a heading into
+the circle is cut back to the nearest that misses it, which can be a turn rather than a slow-down. It does not bound the lateral acceleration of an
 agent that grazes the edge at speed (v^2 / R_k, as the barrier condition does not): the planned
 transit's clearance keeps the plan off the edge. Circles only, in the plane; ellipses and walls keep
 the barrier condition.

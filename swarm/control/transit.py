@@ -191,13 +191,13 @@ def rounded(points: np.ndarray, radius: float, circles: list[tuple[np.ndarray, f
         return points
     out = [points[0]]
     for k in range(1, len(points) - 1):
-        arc = None
         for halving in range(9):
             arc = _arc(out[-1], points[k], points[k + 1], radius / 2.0**halving)
             if arc is not None and all(float(np.min(np.linalg.norm(arc - c, axis=1))) >= r for c, r in circles):
+                out.extend(arc)
                 break
-            arc = None
-        out.extend([points[k]] if arc is None else list(arc))
+        else:
+            out.append(points[k])
     out.append(points[-1])
     return np.array(out)
 
